@@ -183,6 +183,29 @@ static void release_python_state(void)
     inner_finalize();
 }
 
+/*
+ * pythonfmu 0.7 starts the embedded interpreter on a worker thread of its own and ends it
+ * there with Py_Finalize when its library state is released at process exit. SciPy's
+ * extension modules (scipy._lib._uarray among them) do not survive Py_Finalize: it reads
+ * memory they freed, and a C host died with SIGSEGV at exit in about a quarter of its runs
+ * (nine in ten for FMUs that import scipy.integrate). pythonfmu skips both Py_Initialize and
+ * Py_Finalize when the interpreter is already running, as it is in a Python host. So in a
+ * host without Python the guard starts the interpreter itself, before pythonfmu's library is
+ * loaded, and never ends it: the process exits with the interpreter still alive, as a Python
+ * host's threads do. Python's own signal handlers are not installed (the host keeps SIGINT).
+ * The symbols come from the libpython the host has loaded (LD_PRELOAD, see `dynplat env`);
+ * when there is none, loading pythonfmu's library fails below and says so.
+ */
+static void start_interpreter(void)
+{
+    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    void (*initialize_ex)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "Py_InitializeEx");
+    void *(*save_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    if (!is_initialized || !initialize_ex || !save_thread || is_initialized()) return;
+    initialize_ex(0);
+    save_thread(); /* release the GIL: pythonfmu takes it with PyGILState_Ensure on every call */
+}
+
 static void load_inner(void)
 {
     char path[PATH_MAX];
@@ -194,6 +217,7 @@ static void load_inner(void)
         snprintf(inner_error, sizeof inner_error, "fmi2_guard: path of %s is too long", GUARD_INNER_LIBRARY);
         return;
     }
+    start_interpreter();
     /* RTLD_LOCAL: the inner exports the same fmi2* names as the guard and must not
      * interpose them for anything else in the process. */
     void *handle = dlopen(path, RTLD_LOCAL | RTLD_NOW);
