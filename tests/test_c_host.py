@@ -1,5 +1,6 @@
 """The Platform FMU in a host that is not Python: tests/c_host/host.c, a plain C program
-that dlopens binaries/linux64/Platform.so, runs 1 s at the static voltage and prints x, F1.
+that dlopens binaries/linux64/Platform.so and runs it (here 1 s at the static voltage,
+recording x and F1; tests/test_importers.py runs every FMU in it).
 
 It runs with the environment `dynplat env` prints (dynplat_fmu.cli.python_environment()):
 LD_PRELOAD of libpython (pythonfmu's binary does not link it), PYTHONHOME, PYTHONPATH.
@@ -14,12 +15,14 @@ import sys
 import sysconfig
 from pathlib import Path
 
+import fmpy
 import pytest
 from fmpy import extract, read_model_description
 
 from dynplat_fmu.cli import python_environment
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
+FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"   # the standard fmi2FunctionTypes.h, fmi2TypesPlatform.h
 STATIC_VOLTAGE = 0.8966   # V on both actuators: holds the platform at x = 0 (Table 1 defaults)
 STEPS, H = 1500, 1.0 / 1500.0
 
@@ -31,15 +34,19 @@ def _compiler():
     return None
 
 
-@pytest.fixture(scope="module")
-def host_binary(tmp_path_factory):
+def compile_host(out: Path) -> Path:
+    """tests/c_host/host.c compiled to out (warnings are errors); pytest.skip without a compiler."""
     cc = _compiler()
     if cc is None:
         pytest.skip("no C compiler (cc/gcc/clang) on this machine")
-    out = tmp_path_factory.mktemp("c_host") / "host"
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), str(HOST_SOURCE), "-ldl"],
-                   check=True, capture_output=True, text=True)
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI2_HEADERS}", "-o", str(out),
+                    str(HOST_SOURCE), "-ldl"], check=True, capture_output=True, text=True)
     return out
+
+
+@pytest.fixture(scope="module")
+def host_binary(tmp_path_factory):
+    return compile_host(tmp_path_factory.mktemp("c_host") / "host")
 
 
 @pytest.fixture(scope="module")
@@ -53,12 +60,13 @@ def _run(host_binary, platform, env):
     root, md = platform
     vr = {v.name: v.valueReference for v in md.modelVariables}
     args = [str(host_binary), str(root / "binaries" / "linux64" / "Platform.so"),
-            (root / "resources").resolve().as_uri(), md.guid,
-            *(str(vr[n]) for n in ("V1", "V2", "x", "F1")), repr(STATIC_VOLTAGE), str(STEPS), repr(H)]
+            (root / "resources").resolve().as_uri(), md.guid, str(STEPS), repr(H),
+            *(f"{vr[n]}={STATIC_VOLTAGE!r}" for n in ("V1", "V2")), *(str(vr[n]) for n in ("x", "F1"))]
     return subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
 
 
-def _environment(**changes):
+def host_environment(**changes):
+    """This process's environment with `dynplat env`'s variables, then changes (None removes)."""
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     env.update(python_environment())
     for name, value in changes.items():
@@ -69,9 +77,9 @@ def _environment(**changes):
     return env
 
 
-def _values(stdout):
-    return {k: float(v) for k, _, v in (line.partition("=") for line in stdout.splitlines())
-            if k in ("x", "F1", "max_abs_x")}
+def rows(stdout) -> list[list[float]]:
+    """The host's "ROW t value..." lines as [t, value...]."""
+    return [[float(v) for v in line.split()[1:]] for line in stdout.splitlines() if line.startswith("ROW ")]
 
 
 def _default(md, name):
@@ -93,24 +101,24 @@ def test_python_environment_points_at_this_python():
 
 
 def test_c_host_runs_the_platform_at_the_static_voltage(host_binary, platform):
-    result = _run(host_binary, platform, _environment())
+    result = _run(host_binary, platform, host_environment())
     print(result.stdout, result.stderr)
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.rstrip().endswith("OK")
-    values = _values(result.stdout)
+    table = rows(result.stdout)
+    assert len(table) == STEPS and table[-1][0] == pytest.approx(STEPS * H, rel=1e-12)
     _, md = platform
     n_z = _default(md, "h") / math.hypot(_default(md, "h"), _default(md, "a") - _default(md, "R"))
     expected_f1 = _default(md, "M_P") * _default(md, "g") / (2.0 * n_z)
-    assert values["max_abs_x"] < 1e-6
-    assert abs(values["x"]) < 1e-6
-    assert values["F1"] == pytest.approx(expected_f1, rel=1e-3)
+    assert max(abs(x) for _, x, _ in table) < 1e-6
+    assert table[-1][2] == pytest.approx(expected_f1, rel=1e-3)
 
 
 def test_c_host_without_ld_preload_cannot_instantiate(host_binary, platform):
     """pythonfmu's binary does not link libpython: dlopen of it fails on an undefined Python
     symbol, the guard reports that through the logger (fmi2Fatal) and fmi2Instantiate returns
     NULL. Nothing crashes; the host just cannot use the FMU."""
-    result = _run(host_binary, platform, _environment(LD_PRELOAD=None))
+    result = _run(host_binary, platform, host_environment(LD_PRELOAD=None))
     print(result.stdout, result.stderr)
     assert result.returncode == 1
     assert "FAILED fmi2Instantiate returned NULL" in result.stdout
@@ -125,7 +133,7 @@ def test_c_host_takes_numpy_from_pythonpath(host_binary, platform, tmp_path):
     (tmp_path / "numpy").mkdir()
     (tmp_path / "numpy" / "__init__.py").write_text('raise ImportError("fake numpy on PYTHONPATH")\n')
     path = os.pathsep.join([str(tmp_path), python_environment()["PYTHONPATH"]])
-    result = _run(host_binary, platform, _environment(PYTHONPATH=path))
+    result = _run(host_binary, platform, host_environment(PYTHONPATH=path))
     assert result.returncode == 1
     assert "FAILED fmi2Instantiate returned NULL" in result.stdout
     assert "fake numpy on PYTHONPATH" in result.stdout

@@ -1,62 +1,33 @@
 /* A minimal FMI 2.0 co-simulation host in plain C: the proof that the product's FMUs run
- * in a process that is not Python (tests/test_c_host.py compiles and runs it).
+ * in a process that is not Python (tests/test_c_host.py and tests/test_importers.py compile
+ * and run it, benchmarks/host_exits.py counts its exits).
  *
- * It declares the part of the FMI 2.0 C API it uses itself (no external headers), loads
- * the FMU's binary with dlopen, and runs the Platform at the static voltage:
+ * It takes the types from the standard FMI 2.0 headers (fmi2FunctionTypes.h and
+ * fmi2TypesPlatform.h, which fmpy ships in fmpy/c-code), loads the FMU's binary with dlopen
+ * and runs any co-simulation FMU at a fixed communication step:
  *
- *   host <binary .so> <resource URI file:///.../resources> <guid> \
- *        <vr V1> <vr V2> <vr x> <vr F1> [voltage [steps [step size]]]
+ *   host <binary .so> <resource URI file:///.../resources> <guid> <steps> <h> [<vr>=<value>]... [<vr>]...
+ *
+ * "<vr>=<value>" sets the Real input (or tunable parameter) vr to value in initialisation
+ * mode and again before every step; a bare "<vr>" is a Real output to record. Step k
+ * (k = 0 .. steps-1) is fmi2DoStep(t = k h, h), then the outputs are read.
  *
  * It prints the logger's messages as "LOG <instance> <status> <category>: <message>",
- * then "x=<value>" and "F1=<value>" (%.17g), then "OK". A failed call prints
- * "FAILED <function> status <n>" and exits 1 (2 for bad arguments or a missing symbol).
+ * after each step "ROW <t + h> <output>..." (%.17g, outputs in the order given), then "OK",
+ * and returns from main (so the process ends the way a host's does, through exit handlers).
+ * A failed call prints "FAILED <function> status <n>" and exits 1 (2 for bad arguments or
+ * a missing symbol).
  *
- * Build: cc -std=c99 -O2 -o host host.c -ldl
+ * Build: cc -std=c99 -O2 -I <dir of fmi2FunctionTypes.h> -o host host.c -ldl
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <stdarg.h>
-#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
-/* ---- the FMI 2.0 types and functions used here (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ---- */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-#define fmi2True 1
-#define fmi2False 0
-
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
-typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2CallbackAllocateMemory allocateMemory;
-    fmi2CallbackFreeMemory freeMemory;
-    fmi2StepFinished stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-typedef fmi2Component (*fmi2InstantiateTYPE)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                             const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-typedef void (*fmi2FreeInstanceTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2SetupExperimentTYPE)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
-typedef fmi2Status (*fmi2EnterInitializationModeTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2ExitInitializationModeTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2TerminateTYPE)(fmi2Component);
-typedef fmi2Status (*fmi2SetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
-typedef fmi2Status (*fmi2GetRealTYPE)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
-typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-typedef const char *(*fmi2GetVersionTYPE)(void);
+#include "fmi2FunctionTypes.h"
 
 /* ---- the logger: FMI passes a printf format and its arguments ---- */
 static const char *status_name(fmi2Status s) {
@@ -85,6 +56,17 @@ static void *symbol(void *lib, const char *name) {
     return f;
 }
 
+/* A value reference or a count: all digits, in range; else exit 2. */
+static unsigned long number(const char *text, const char *what) {
+    char *end;
+    unsigned long n = strtoul(text, &end, 10);
+    if (end == text || *end != '\0' || text[0] == '-' || n > 0xFFFFFFFFul) {
+        fprintf(stderr, "bad %s: %s\n", what, text);
+        exit(2);
+    }
+    return n;
+}
+
 #define CHECK(call, name)                                                   \
     do {                                                                    \
         fmi2Status s_ = (call);                                             \
@@ -96,62 +78,88 @@ static void *symbol(void *lib, const char *name) {
     } while (0)
 
 int main(int argc, char **argv) {
-    if (argc < 8) {
-        fprintf(stderr, "usage: %s binary.so resource-uri guid vrV1 vrV2 vrX vrF1 [voltage [steps [h]]]\n", argv[0]);
+    if (argc < 6) {
+        fprintf(stderr, "usage: %s binary.so resource-uri guid steps h [vr=value]... [vr]...\n", argv[0]);
         return 2;
     }
     const char *binary = argv[1], *resources = argv[2], *guid = argv[3];
-    fmi2ValueReference vr_v[2] = {(fmi2ValueReference)strtoul(argv[4], NULL, 10),
-                                  (fmi2ValueReference)strtoul(argv[5], NULL, 10)};
-    fmi2ValueReference vr_out[2] = {(fmi2ValueReference)strtoul(argv[6], NULL, 10),
-                                    (fmi2ValueReference)strtoul(argv[7], NULL, 10)};
-    double voltage = argc > 8 ? strtod(argv[8], NULL) : 0.8966;
-    long steps = argc > 9 ? strtol(argv[9], NULL, 10) : 1500;
-    double h = argc > 10 ? strtod(argv[10], NULL) : 1.0 / 1500.0;
+    unsigned long steps = number(argv[4], "step count");
+    char *end;
+    double h = strtod(argv[5], &end);
+    if (end == argv[5] || *end != '\0' || !(h > 0.0)) {
+        fprintf(stderr, "bad step size: %s\n", argv[5]);
+        return 2;
+    }
+    size_t n_ports = (size_t)(argc - 6), n_in = 0, n_out = 0;
+    fmi2ValueReference *vr_in = calloc(n_ports + 1, sizeof *vr_in), *vr_out = calloc(n_ports + 1, sizeof *vr_out);
+    fmi2Real *in = calloc(n_ports + 1, sizeof *in), *out = calloc(n_ports + 1, sizeof *out);
+    if (!vr_in || !vr_out || !in || !out) {
+        fprintf(stderr, "out of memory\n");
+        return 2;
+    }
+    for (int i = 6; i < argc; i++) {
+        char *eq = strchr(argv[i], '=');
+        if (eq) {
+            *eq = '\0';
+            vr_in[n_in] = (fmi2ValueReference)number(argv[i], "value reference");
+            in[n_in] = strtod(eq + 1, &end);
+            if (end == eq + 1 || *end != '\0') {
+                fprintf(stderr, "bad value for vr %s: %s\n", argv[i], eq + 1);
+                return 2;
+            }
+            n_in++;
+        } else {
+            vr_out[n_out++] = (fmi2ValueReference)number(argv[i], "value reference");
+        }
+    }
 
     void *lib = dlopen(binary, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         printf("FAILED dlopen: %s\n", dlerror());
         return 1;
     }
-    fmi2GetVersionTYPE getVersion = (fmi2GetVersionTYPE)symbol(lib, "fmi2GetVersion");
-    fmi2InstantiateTYPE instantiate = (fmi2InstantiateTYPE)symbol(lib, "fmi2Instantiate");
-    fmi2FreeInstanceTYPE freeInstance = (fmi2FreeInstanceTYPE)symbol(lib, "fmi2FreeInstance");
-    fmi2SetupExperimentTYPE setup = (fmi2SetupExperimentTYPE)symbol(lib, "fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE enterInit = (fmi2EnterInitializationModeTYPE)symbol(lib, "fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE exitInit = (fmi2ExitInitializationModeTYPE)symbol(lib, "fmi2ExitInitializationMode");
-    fmi2TerminateTYPE terminate = (fmi2TerminateTYPE)symbol(lib, "fmi2Terminate");
-    fmi2SetRealTYPE setReal = (fmi2SetRealTYPE)symbol(lib, "fmi2SetReal");
-    fmi2GetRealTYPE getReal = (fmi2GetRealTYPE)symbol(lib, "fmi2GetReal");
-    fmi2DoStepTYPE doStep = (fmi2DoStepTYPE)symbol(lib, "fmi2DoStep");
+    fmi2GetVersionTYPE *getVersion = (fmi2GetVersionTYPE *)symbol(lib, "fmi2GetVersion");
+    fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)symbol(lib, "fmi2Instantiate");
+    fmi2FreeInstanceTYPE *freeInstance = (fmi2FreeInstanceTYPE *)symbol(lib, "fmi2FreeInstance");
+    fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)symbol(lib, "fmi2SetupExperiment");
+    fmi2EnterInitializationModeTYPE *enterInit =
+        (fmi2EnterInitializationModeTYPE *)symbol(lib, "fmi2EnterInitializationMode");
+    fmi2ExitInitializationModeTYPE *exitInit =
+        (fmi2ExitInitializationModeTYPE *)symbol(lib, "fmi2ExitInitializationMode");
+    fmi2TerminateTYPE *terminate = (fmi2TerminateTYPE *)symbol(lib, "fmi2Terminate");
+    fmi2SetRealTYPE *setReal = (fmi2SetRealTYPE *)symbol(lib, "fmi2SetReal");
+    fmi2GetRealTYPE *getReal = (fmi2GetRealTYPE *)symbol(lib, "fmi2GetReal");
+    fmi2DoStepTYPE *doStep = (fmi2DoStepTYPE *)symbol(lib, "fmi2DoStep");
     printf("fmi2GetVersion=%s\n", getVersion());
 
     /* calloc/free: canNotUseMemoryManagementFunctions is true, but FMI 2.0 wants them set. */
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = instantiate("platform", fmi2CoSimulation, guid, resources, &callbacks, fmi2False, fmi2True);
+    fmi2Component c = instantiate("host", fmi2CoSimulation, guid, resources, &callbacks, fmi2False, fmi2True);
     if (!c) {
         printf("FAILED fmi2Instantiate returned NULL\n");
         fflush(stdout);
         return 1;
     }
-    CHECK(setup(c, fmi2False, 0.0, 0.0, fmi2True, steps * h), "fmi2SetupExperiment");
+    CHECK(setup(c, fmi2False, 0.0, 0.0, fmi2True, (double)steps * h), "fmi2SetupExperiment");
     CHECK(enterInit(c), "fmi2EnterInitializationMode");
-    double v[2] = {voltage, voltage};
-    CHECK(setReal(c, vr_v, 2, v), "fmi2SetReal");
+    if (n_in) CHECK(setReal(c, vr_in, n_in, in), "fmi2SetReal");
     CHECK(exitInit(c), "fmi2ExitInitializationMode");
 
-    double out[2], max_abs_x = 0.0;
-    for (long k = 0; k < steps; k++) {
-        CHECK(setReal(c, vr_v, 2, v), "fmi2SetReal");
-        CHECK(doStep(c, k * h, h, fmi2True), "fmi2DoStep");
-        CHECK(getReal(c, vr_out, 2, out), "fmi2GetReal");
-        if (out[0] > max_abs_x) max_abs_x = out[0];
-        if (-out[0] > max_abs_x) max_abs_x = -out[0];
+    for (unsigned long k = 0; k < steps; k++) {
+        if (n_in) CHECK(setReal(c, vr_in, n_in, in), "fmi2SetReal");
+        CHECK(doStep(c, (double)k * h, h, fmi2True), "fmi2DoStep");
+        if (n_out) CHECK(getReal(c, vr_out, n_out, out), "fmi2GetReal");
+        printf("ROW %.17g", (double)(k + 1) * h);
+        for (size_t j = 0; j < n_out; j++) printf(" %.17g", out[j]);
+        printf("\n");
     }
-    printf("x=%.17g\nF1=%.17g\nmax_abs_x=%.17g\n", out[0], out[1], max_abs_x);
     CHECK(terminate(c), "fmi2Terminate");
     freeInstance(c);
     /* No dlclose: unloading a library that started an embedded Python interpreter is unsafe. */
+    free(vr_in);
+    free(vr_out);
+    free(in);
+    free(out);
     printf("OK\n");
     return 0;
 }
