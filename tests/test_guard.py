@@ -89,7 +89,7 @@ def probe(tmp_path_factory):
     from pythonfmu.builder import FmuBuilder
 
     fmu = Path(FmuBuilder.build_FMU(script, dest=root, canGetAndSetFMUstate=True, canSerializeFMUstate=True))
-    guard_so = compile_guard(root / "Probe.so", "Probe_pythonfmu.so")
+    guard_so = compile_guard(root / "Probe.so", "Probe_pythonfmu.so", read_model_description(fmu).guid)
 
     guarded = root / "ProbeGuarded.fmu"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(guarded, "w", zipfile.ZIP_DEFLATED) as dst:
@@ -162,7 +162,7 @@ def test_compile_guard_reports_compiler_failure(tmp_path, monkeypatch):
     broken.write_text("this is not C;\n")
     monkeypatch.setattr(guard, "GUARD_SOURCE", broken)
     with pytest.raises(RuntimeError) as info:
-        compile_guard(tmp_path / "x.so", "X_pythonfmu.so")
+        compile_guard(tmp_path / "x.so", "X_pythonfmu.so", "x")
     compiler = Path(find_c_compiler()[0]).name
     assert compiler in str(info.value) and "error" in str(info.value)
 
@@ -171,12 +171,12 @@ def test_compile_guard_without_compiler(tmp_path, monkeypatch):
     monkeypatch.delenv("CC", raising=False)
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(RuntimeError, match="no C compiler"):
-        compile_guard(tmp_path / "x.so", "X_pythonfmu.so")
+        compile_guard(tmp_path / "x.so", "X_pythonfmu.so", "x")
 
 
 def test_compile_guard_rejects_path_as_inner_name(tmp_path):
     with pytest.raises(ValueError):
-        compile_guard(tmp_path / "x.so", "../evil.so")
+        compile_guard(tmp_path / "x.so", "../evil.so", "x")
 
 
 # --------------------------------------------------------------------------- behaviour
@@ -259,8 +259,10 @@ def test_reset_after_error_gives_a_fresh_instance(host):
     h.fmu.setReal([VR_U], [200.0])
     assert h.status("doStep", 0.0, 0.1) == ERROR
     assert h.status("reset") == OK
+    h.fmu.setupExperiment(startTime=0.0)
+    h.fmu.enterInitializationMode()  # FMI 2.0 allows no get in Instantiated
     assert h.get(VR_U, VR_Y) == [1.0, 0.0]
-    h.initialize()
+    h.fmu.exitInitializationMode()
     assert h.status("doStep", 0.0, 0.1) == OK
 
 

@@ -88,11 +88,15 @@ def slave_class(model_name: str):
     return getattr(importlib.import_module(f"{PACKAGE_DIR.name}.{module}"), cls)
 
 
+def model_guid(model_name: str, bundle: str) -> str:
+    """The FMU's GUID, derived from the bundled code so that builds are reproducible."""
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"dynplat-fmu/{bundle}/{model_name}"))
+
+
 def model_description(model_name: str, bundle: str) -> bytes:
     cls = slave_class(model_name)
     slave = cls(instance_name="modelDescription")
-    # A GUID derived from the bundled code makes builds reproducible.
-    slave.guid = uuid.uuid5(uuid.NAMESPACE_URL, f"dynplat-fmu/{bundle}/{model_name}")
+    slave.guid = model_guid(model_name, bundle)
     root = enrich(slave.to_xml(), cls.ports(), cls.DEFAULT_STEP, cls.INPUT_SAMPLING)
     root.attrib.pop("generationDateAndTime", None)
     text = minidom.parseString(ET.tostring(root, "utf-8")).toprettyxml(indent="  ", encoding="UTF-8")
@@ -111,7 +115,8 @@ def build_fmu(model_name: str, dest: Path) -> Path:
     fmu_path = dest / f"{model_name}.fmu"
     with tempfile.TemporaryDirectory(prefix="dynplat_build_") as tmp:
         tmp = Path(tmp)
-        guard_lib = guard.compile_guard(tmp / f"{model_name}.so", f"{model_name}_pythonfmu.so")
+        guard_lib = guard.compile_guard(tmp / f"{model_name}.so", f"{model_name}_pythonfmu.so",
+                                        model_guid(model_name, bundle))
         with zipfile.ZipFile(fmu_path, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", model_description(model_name, bundle))
             z.write(guard_lib, f"binaries/linux64/{model_name}.so")

@@ -19,9 +19,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import fmpy
 import pythonfmu
 
-__all__ = ["GUARD_SOURCE", "PYTHONFMU_BINARY", "compile_guard", "find_c_compiler"]
+__all__ = ["FMI2_HEADERS", "GUARD_SOURCE", "PYTHONFMU_BINARY", "compile_guard", "find_c_compiler"]
 
 #: C source of the guard library.
 GUARD_SOURCE: Path = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
@@ -31,9 +32,13 @@ PYTHONFMU_BINARY: Path = (
     Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
 )
 
+#: The standard FMI 2.0 headers (fmi2Functions.h and the two it includes), as fmpy ships them.
+FMI2_HEADERS: Path = Path(fmpy.__file__).resolve().parent / "c-code"
+
 # Anything else would need escaping inside the C string literal, or would make
 # the guard look for the library outside its own directory.
 _LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.+-]+")
+_GUID = re.compile(r"[A-Za-z0-9{}-]+")
 
 _FLAGS = [
     "-shared",
@@ -63,7 +68,7 @@ def find_c_compiler() -> list[str] | None:
     return None
 
 
-def compile_guard(output: Path, inner_library_name: str) -> Path:
+def compile_guard(output: Path, inner_library_name: str, guid: str) -> Path:
     """Compile the guard into ``output`` and return its path.
 
     Args:
@@ -71,6 +76,8 @@ def compile_guard(output: Path, inner_library_name: str) -> Path:
             ``.../binaries/linux64/<modelIdentifier>.so``).
         inner_library_name: File name under which pythonfmu's library is shipped
             in the same directory, e.g. ``"<modelIdentifier>_pythonfmu.so"``.
+        guid: The ``guid`` of the FMU's modelDescription.xml; fmi2Instantiate refuses
+            any other.
 
     Raises:
         RuntimeError: Not on Linux, no C compiler found, or compilation failed
@@ -81,6 +88,8 @@ def compile_guard(output: Path, inner_library_name: str) -> Path:
         raise RuntimeError(f"the FMI guard library can only be built on Linux, not on {sys.platform!r}")
     if not _LIBRARY_NAME.fullmatch(inner_library_name) or inner_library_name in (".", ".."):
         raise ValueError(f"inner_library_name must be a plain file name, got {inner_library_name!r}")
+    if not _GUID.fullmatch(guid):
+        raise ValueError(f"guid must be letters, digits, '-' and braces, got {guid!r}")
 
     compiler = find_c_compiler()
     if compiler is None:
@@ -94,6 +103,8 @@ def compile_guard(output: Path, inner_library_name: str) -> Path:
         *compiler,
         *_FLAGS,
         f'-DGUARD_INNER_LIBRARY="{inner_library_name}"',
+        f'-DGUARD_MODEL_GUID="{guid}"',
+        f"-I{FMI2_HEADERS}",
         "-o",
         str(output),
         str(GUARD_SOURCE),

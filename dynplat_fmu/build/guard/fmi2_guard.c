@@ -36,96 +36,20 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <unistd.h>
 
 #ifndef GUARD_INNER_LIBRARY
 #error "define GUARD_INNER_LIBRARY as the file name of pythonfmu's library, e.g. -DGUARD_INNER_LIBRARY='\"Model_pythonfmu.so\"'"
 #endif
+#ifndef GUARD_MODEL_GUID
+#error "define GUARD_MODEL_GUID as the guid of the FMU's modelDescription.xml"
+#endif
 
-/* ---- FMI 2.0 types (fmi2TypesPlatform.h / fmi2FunctionTypes.h, "default" platform) ---- */
+/* The standard FMI 2.0 headers, as fmpy ships them (guard.py passes their folder with -I). */
+#include "fmi2Functions.h"
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-
-#define fmi2True 1
-#define fmi2False 0
-
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String instanceName, fmi2Status,
-                                   fmi2String category, fmi2String message, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
-/* The standard header declares the members const; that changes nothing in the
- * layout and would only get in the way of copying the struct. */
-typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2CallbackAllocateMemory allocateMemory;
-    fmi2CallbackFreeMemory freeMemory;
-    fmi2StepFinished stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-/* ---- exported FMI 2.0 API ---- */
-
-#define FMI2_EXPORT __attribute__((visibility("default")))
 #define VR const fmi2ValueReference vr[], size_t nvr
-
-FMI2_EXPORT const char *fmi2GetTypesPlatform(void);
-FMI2_EXPORT const char *fmi2GetVersion(void);
-FMI2_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                                           const fmi2String categories[]);
-FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                                          fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                                          fmi2Boolean visible, fmi2Boolean loggingOn);
-FMI2_EXPORT void fmi2FreeInstance(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime);
-FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component c, VR, fmi2Real value[]);
-FMI2_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, VR, fmi2Integer value[]);
-FMI2_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, VR, fmi2Boolean value[]);
-FMI2_EXPORT fmi2Status fmi2GetString(fmi2Component c, VR, fmi2String value[]);
-FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, VR, const fmi2Real value[]);
-FMI2_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, VR, const fmi2Integer value[]);
-FMI2_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, VR, const fmi2Boolean value[]);
-FMI2_EXPORT fmi2Status fmi2SetString(fmi2Component c, VR, const fmi2String value[]);
-FMI2_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state);
-FMI2_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state);
-FMI2_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state);
-FMI2_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size);
-FMI2_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size);
-FMI2_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
-                                               fmi2FMUstate *state);
-FMI2_EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
-                                                    size_t nUnknown, const fmi2ValueReference vKnown_ref[],
-                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]);
-FMI2_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, VR, const fmi2Integer order[],
-                                                   const fmi2Real value[]);
-FMI2_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, VR, const fmi2Integer order[],
-                                                    fmi2Real value[]);
-FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint);
-FMI2_EXPORT fmi2Status fmi2CancelStep(fmi2Component c);
-FMI2_EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value);
-FMI2_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value);
-FMI2_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value);
-FMI2_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value);
-FMI2_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value);
 
 /* ---- pythonfmu's library ---- */
 
@@ -238,6 +162,23 @@ static void load_inner(void)
     inner_loaded = 1;
 }
 
+/* ---- the FMI 2.0 co-simulation states (the table of allowed calls is further down) ---- */
+enum {
+    S_INSTANTIATED = 1u << 0,
+    S_INIT_MODE = 1u << 1,
+    S_STEP_COMPLETE = 1u << 2,
+    S_STEP_IN_PROGRESS = 1u << 3,
+    S_STEP_FAILED = 1u << 4,
+    S_STEP_CANCELED = 1u << 5,
+    S_TERMINATED = 1u << 6,
+};
+#define S_ANY (S_INSTANTIATED | S_INIT_MODE | S_STEP_COMPLETE | S_STEP_IN_PROGRESS | S_STEP_FAILED | \
+               S_STEP_CANCELED | S_TERMINATED)
+#define S_READABLE (S_INIT_MODE | S_STEP_COMPLETE | S_STEP_FAILED | S_STEP_CANCELED | S_TERMINATED)
+#define S_SETTABLE (S_INSTANTIATED | S_INIT_MODE | S_STEP_COMPLETE)
+#define S_STATUS (S_STEP_COMPLETE | S_STEP_IN_PROGRESS | S_STEP_FAILED | S_TERMINATED)
+
+
 /* ---- instance wrapper and registry ---- */
 
 #define GUARD_MAGIC 0x47464932u /* arbitrary tag ("GFI2") */
@@ -265,6 +206,8 @@ typedef struct Wrapper {
     char *instance_name, *guid, *resource_location;
     fmi2Type fmu_type;
     fmi2Boolean visible;
+    unsigned state;  /* one of the FMI 2.0 states below */
+    char *link_dir;  /* a private folder whose link names the FMU when its path would confuse pythonfmu */
     /* The model's shared Real store, empty (n_in = n_out = 0) until it attaches one. */
     struct {
         double *inputs;             /* value references vr_in .. vr_in + n_in - 1 */
@@ -315,6 +258,8 @@ static void free_categories(Wrapper *w)
 /* Drops the model's shared Real store (see "shared Real store" below). */
 static void forget_shared(Wrapper *w) { memset(&w->shared, 0, sizeof w->shared); }
 
+static void remove_link_dir(char *dir);
+
 static void destroy_wrapper(Wrapper *w)
 {
     w->magic = 0;
@@ -322,6 +267,7 @@ static void destroy_wrapper(Wrapper *w)
     free(w->instance_name);
     free(w->guid);
     free(w->resource_location);
+    remove_link_dir(w->link_dir);
     free(w);
 }
 
@@ -437,7 +383,7 @@ static fmi2Status end_call(Wrapper *w, fmi2Status status)
 
 static __thread Wrapper *sharing; /* the instance in fmi2ExitInitializationMode on this thread */
 
-FMI2_EXPORT int dynplat_guard_share(double *inputs, const double *lo, const double *hi, size_t n_in,
+FMI2_Export int dynplat_guard_share(double *inputs, const double *lo, const double *hi, size_t n_in,
                                     fmi2ValueReference vr_in, const double *outputs, size_t n_out,
                                     fmi2ValueReference vr_out);
 
@@ -518,7 +464,10 @@ static int instantiate_inner(Wrapper *w)
     w->inner = created;
     w->dead = 0;
     fmi2Status status = drain_constructor_log(w);
-    if (status == fmi2OK || status == fmi2Warning) return 1;
+    if (status == fmi2OK || status == fmi2Warning) {
+        w->state = S_INSTANTIATED; /* a new Python object */
+        return 1;
+    }
     if (!w->dead) inner.FreeInstance(created);
     w->inner = previous;
     w->dead = previous_dead;
@@ -544,10 +493,252 @@ static int may_proceed(Wrapper *w, const char *function, int policy)
     return 0;
 }
 
+/* ---- the FMI 2.0 co-simulation state machine ----
+ *
+ * FMI 2.0.4 section 4.2.4 ("State Machine of Calling Sequence from Master to Slave") as one
+ * table: the states in which each function may be called, the way Reference-FMUs'
+ * src/fmi2Functions.c keeps it. A call in any other state returns fmi2Error, logs why and
+ * changes nothing. A model's fmi2Error (a refused value or step) leaves the state as it was:
+ * the product's FMUs keep the previous value and stay usable, which the standard allows
+ * (it restricts what a master may call afterwards, not what an FMU must refuse). The
+ * slaves are synchronous, so stepInProgress and stepCanceled never occur; stepFailed is
+ * reached by an fmi2DoStep that returns fmi2Discard.
+ */
+#define ALLOWED_STATES(X)                                                                                \
+    X(SetDebugLogging, S_ANY) X(Reset, S_ANY)                                                            \
+    X(SetupExperiment, S_INSTANTIATED) X(EnterInitializationMode, S_INSTANTIATED)                        \
+    X(ExitInitializationMode, S_INIT_MODE) X(Terminate, S_STEP_COMPLETE | S_STEP_FAILED)                 \
+    X(GetReal, S_READABLE) X(GetInteger, S_READABLE) X(GetBoolean, S_READABLE) X(GetString, S_READABLE) \
+    X(SetReal, S_SETTABLE) X(SetInteger, S_SETTABLE) X(SetBoolean, S_SETTABLE) X(SetString, S_SETTABLE) \
+    X(GetFMUstate, S_ANY) X(SetFMUstate, S_ANY) X(FreeFMUstate, S_ANY)                                   \
+    X(SerializedFMUstateSize, S_ANY) X(SerializeFMUstate, S_ANY) X(DeSerializeFMUstate, S_ANY)           \
+    X(GetDirectionalDerivative, S_READABLE)                                                              \
+    X(SetRealInputDerivatives, S_SETTABLE)                                                               \
+    X(GetRealOutputDerivatives, S_STEP_COMPLETE | S_STEP_FAILED | S_STEP_CANCELED | S_TERMINATED)        \
+    X(DoStep, S_STEP_COMPLETE) X(CancelStep, S_STEP_IN_PROGRESS)                                         \
+    X(GetStatus, S_STATUS) X(GetRealStatus, S_STATUS) X(GetIntegerStatus, S_STATUS)                      \
+    X(GetBooleanStatus, S_STATUS) X(GetStringStatus, S_STATUS)
+
+#define DECLARE_MASK(name, states) enum { ALLOWED_##name = (states) };
+ALLOWED_STATES(DECLARE_MASK)
+
+static const char *state_name(unsigned state)
+{
+    switch (state) {
+    case S_INSTANTIATED: return "instantiated";
+    case S_INIT_MODE: return "initializationMode";
+    case S_STEP_COMPLETE: return "stepComplete";
+    case S_STEP_IN_PROGRESS: return "stepInProgress";
+    case S_STEP_FAILED: return "stepFailed";
+    case S_STEP_CANCELED: return "stepCanceled";
+    case S_TERMINATED: return "terminated";
+    default: return "unknown";
+    }
+}
+
+/* Looks the instance up and checks the table and the dead-instance policy; NULL = refused. */
+static Wrapper *enter(fmi2Component c, const char *function, unsigned allowed, int policy)
+{
+    Wrapper *w = registry_find(c, 0);
+    if (!w) return NULL;
+    if (!(w->state & allowed)) {
+        guard_error(w, function, "not allowed in state %s (FMI 2.0 section 4.2.4)", state_name(w->state));
+        return NULL;
+    }
+    return may_proceed(w, function, policy) ? w : NULL;
+}
+
+/* FMI 2.0: an array argument may only be NULL when its length is 0. */
+#define REQUIRE(w, function, pointer)                                                  \
+    if (!(pointer)) {                                                                  \
+        guard_error(w, function, "%s must not be NULL", #pointer);                     \
+        return fmi2Error;                                                              \
+    }
+
+static int succeeded(fmi2Status status) { return status == fmi2OK || status == fmi2Warning; }
+
+/* ---- resource location ----
+ *
+ * pythonfmu 0.7 only replaces "%20" by a space and strips "file://", so any other
+ * percent-encoded byte, "file:/path" or "file://localhost/path" gave it a folder that does
+ * not exist, and it then called a NULL Python object (SIGSEGV in the host). The guard
+ * decodes the URI as RFC 8089 defines a local file URI, checks that the folder holds the
+ * entry module, and hands pythonfmu a plain absolute path. A path pythonfmu would still
+ * rewrite (one containing "%20") is reached through a link in a private folder instead.
+ * Hosts that pass NULL or "" (Reference-FMUs issue 342) get the FMU's own resources folder,
+ * found from the guard's location (binaries/linux64/ beside resources/).
+ */
+static int hex_value(char c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* Writes the local path of a file URI into path; returns NULL or why it is not one. */
+static const char *uri_to_path(const char *uri, char *path, size_t size)
+{
+    if (strncasecmp(uri, "file:", 5) != 0) return "is not a file URI (RFC 8089)";
+    const char *p = uri + 5;
+    if (p[0] == '/' && p[1] == '/') { /* an authority: empty or localhost */
+        p += 2;
+        const char *end = strchr(p, '/');
+        if (!end) return "names no path";
+        size_t host = (size_t)(end - p);
+        if (host && !(host == 9 && strncasecmp(p, "localhost", 9) == 0))
+            return "names another host; only local files can be loaded";
+        p = end;
+    }
+    if (*p != '/') return "has no absolute path";
+    size_t n = 0;
+    for (; *p && *p != '?' && *p != '#'; p++) {
+        char c = *p;
+        if (c == '%') {
+            int hi = hex_value(p[1]), lo = hi < 0 ? -1 : hex_value(p[2]);
+            if (hi < 0 || lo < 0) return "has a '%' that is not followed by two hexadecimal digits";
+            c = (char)(hi * 16 + lo);
+            if (!c) return "encodes a NUL byte";
+            p += 2;
+        }
+        if (c == '/' && n && path[n - 1] == '/') continue; /* "//" would still read as "file://" */
+        if (n + 1 >= size) return "is too long";
+        path[n++] = c;
+    }
+    while (n > 1 && path[n - 1] == '/') n--;
+    path[n] = '\0';
+    return NULL;
+}
+
+static void remove_link_dir(char *dir)
+{
+    if (!dir) return;
+    char link[PATH_MAX];
+    if (snprintf(link, sizeof link, "%s/fmu", dir) < (int)sizeof link) unlink(link);
+    rmdir(dir);
+    free(dir);
+}
+
+/* The resource folder as pythonfmu must see it, into w->resource_location; 0 = refused (logged). */
+static int locate_resources(Wrapper *w, const fmi2CallbackFunctions *host, fmi2String uri)
+{
+    char path[PATH_MAX], check[PATH_MAX + 32];
+    if (!uri || !*uri) {
+        if (snprintf(path, sizeof path, "%s/../../resources", guard_directory) >= (int)sizeof path) return 0;
+        char resolved[PATH_MAX];
+        if (realpath(path, resolved)) snprintf(path, sizeof path, "%s", resolved);
+    } else {
+        const char *why = uri_to_path(uri, path, sizeof path);
+        if (why) {
+            char text[PATH_MAX + 256];
+            snprintf(text, sizeof text, "fmi2Instantiate: fmuResourceLocation '%.2048s' %s", uri, why);
+            host_log(host, w->instance_name, fmi2Error, "logStatusError", text);
+            return 0;
+        }
+    }
+    snprintf(check, sizeof check, "%s/slavemodule.txt", path);
+    if (access(check, R_OK) != 0) {
+        char text[2 * PATH_MAX + 256];
+        snprintf(text, sizeof text,
+                 "fmi2Instantiate: the resource folder '%.2048s' (fmuResourceLocation '%.1024s') has no readable "
+                 "slavemodule.txt: not this FMU's resources folder, or the FMU was not extracted completely",
+                 path, uri ? uri : "(NULL)");
+        host_log(host, w->instance_name, fmi2Error, "logStatusError", text);
+        return 0;
+    }
+    if (strstr(path, "%20")) {
+        char dir[] = "/tmp/dynplat_fmu_XXXXXX", link[PATH_MAX], target[PATH_MAX];
+        char *slash = strrchr(path, '/');
+        if (!mkdtemp(dir)) return 0;
+        w->link_dir = strdup(dir);
+        snprintf(target, sizeof target, "%.*s", (int)(slash - path), path); /* the FMU's folder */
+        snprintf(link, sizeof link, "%s/fmu", dir);
+        if (!w->link_dir || symlink(target, link) != 0) return 0;
+        snprintf(path, sizeof path, "%s/resources", link);
+    }
+    return (w->resource_location = strdup(path)) != NULL;
+}
+
+/* ---- FMU states ----
+ *
+ * pythonfmu's FMU state is a Python object pointer that it dereferences unchecked, so the
+ * guard hands out its own handles, registered like instances: a pointer the host made up,
+ * freed twice or took from another FMU is refused without being touched. A handle also
+ * records the FMI state the instance was in, which fmi2SetFMUstate restores, and the
+ * serialized form starts with a header of the guard's (tag, format version, that state)
+ * in front of the model's own bytes, which the model checks in turn.
+ */
+#define STATE_MAGIC 0x47535432u /* arbitrary tag ("GST2") */
+#define SERIAL_TAG "dynplat-fmu state"
+#define SERIAL_VERSION 1u
+#define SERIAL_HEADER (sizeof SERIAL_TAG + 2 * sizeof(unsigned))
+
+typedef struct GuardState {
+    unsigned magic;
+    struct GuardState *next;
+    fmi2FMUstate inner;
+    unsigned fmi_state;
+} GuardState;
+
+static GuardState *states;
+
+static void state_add(GuardState *s)
+{
+    pthread_mutex_lock(&registry_lock);
+    s->next = states;
+    states = s;
+    pthread_mutex_unlock(&registry_lock);
+}
+
+static GuardState *state_find(fmi2FMUstate handle, int unlink)
+{
+    GuardState *found = NULL;
+    pthread_mutex_lock(&registry_lock);
+    for (GuardState **link = &states; *link; link = &(*link)->next) {
+        if ((void *)*link == handle) {
+            found = *link;
+            if (unlink) *link = found->next;
+            break;
+        }
+    }
+    pthread_mutex_unlock(&registry_lock);
+    return found && found->magic == STATE_MAGIC ? found : NULL;
+}
+
+/* An existing handle the host passes in to be overwritten, or a new one; NULL = refused (logged). */
+static GuardState *target_state(Wrapper *w, const char *function, fmi2FMUstate *handle)
+{
+    if (*handle) {
+        GuardState *s = state_find(*handle, 0);
+        if (!s) guard_error(w, function, "*FMUstate is not a state of this FMU (nor NULL)");
+        return s;
+    }
+    GuardState *s = calloc(1, sizeof *s);
+    if (s) s->magic = STATE_MAGIC;
+    return s;
+}
+
+/* Stores a state the model made in s (replacing what it held) and hands it out. */
+static void keep_state(Wrapper *w, GuardState *s, fmi2FMUstate inner_state, unsigned fmi_state, fmi2FMUstate *handle)
+{
+    if (s->inner) inner.FreeFMUstate(w->inner, &s->inner);
+    s->inner = inner_state;
+    s->fmi_state = fmi_state;
+    if (*handle != s) state_add(s);
+    *handle = s;
+}
+
+static void discard_new_state(GuardState *s, fmi2FMUstate *handle)
+{
+    if (*handle != s) free(s);
+}
+
+static int valid_fmi_state(unsigned state) { return state && !(state & (state - 1)) && (state & S_ANY); }
+
 /* ---- FMI 2.0 functions ---- */
 
-const char *fmi2GetTypesPlatform(void) { return "default"; }
-const char *fmi2GetVersion(void) { return "2.0"; }
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
 
 static char *duplicate(fmi2String s) { return strdup(s ? s : ""); }
 
@@ -561,9 +752,22 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         host_log(functions, instanceName, fmi2Fatal, "logStatusFatal", inner_error);
         return NULL;
     }
-    if (!instanceName || !fmuResourceLocation) {
+    if (!instanceName || !*instanceName) {
         host_log(functions, instanceName, fmi2Error, "logStatusError",
-                 "fmi2Instantiate: instanceName and fmuResourceLocation must not be NULL");
+                 "fmi2Instantiate: instanceName must be a non-empty string");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        host_log(functions, instanceName, fmi2Error, "logStatusError",
+                 "fmi2Instantiate: this FMU implements co-simulation only (fmuType must be fmi2CoSimulation)");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, GUARD_MODEL_GUID) != 0) {
+        char text[512];
+        snprintf(text, sizeof text, "fmi2Instantiate: GUID '%.128s' does not match this FMU's '%s' "
+                 "(modelDescription.xml and binary from different builds?)", fmuGUID ? fmuGUID : "(NULL)",
+                 GUARD_MODEL_GUID);
+        host_log(functions, instanceName, fmi2Error, "logStatusError", text);
         return NULL;
     }
     Wrapper *w = calloc(1, sizeof *w);
@@ -578,8 +782,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     w->visible = visible;
     w->instance_name = duplicate(instanceName);
     w->guid = duplicate(fmuGUID);
-    w->resource_location = duplicate(fmuResourceLocation);
-    if (!w->instance_name || !w->guid || !w->resource_location || !instantiate_inner(w)) {
+    if (!w->instance_name || !w->guid || !locate_resources(w, functions, fmuResourceLocation) ||
+        !instantiate_inner(w)) {
         destroy_wrapper(w);
         return NULL;
     }
@@ -602,12 +806,9 @@ void fmi2FreeInstance(fmi2Component c)
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    Wrapper *w = registry_find(c, 0);
+    Wrapper *w = enter(c, "fmi2SetDebugLogging", ALLOWED_SetDebugLogging, FORWARD_IF_DEAD);
     if (!w) return fmi2Error;
-    if (nCategories && !categories) {
-        guard_error(w, "fmi2SetDebugLogging", "categories is NULL but nCategories = %zu", nCategories);
-        return fmi2Error;
-    }
+    if (nCategories) REQUIRE(w, "fmi2SetDebugLogging", categories);
     char **copy = nCategories ? calloc(nCategories, sizeof *copy) : NULL;
     if (nCategories && !copy) return fmi2Error;
     for (size_t i = 0; i < nCategories; i++) {
@@ -627,82 +828,253 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-    Wrapper *w = registry_find(c, 0);
+    Wrapper *w = enter(c, "fmi2Reset", ALLOWED_Reset, FORWARD_IF_DEAD);
     if (!w) return fmi2Error;
     if (w->dead) return may_proceed(w, "fmi2Reset", REVIVE_IF_DEAD) ? fmi2OK : fmi2Error;
     forget_shared(w); /* Reset replaces the Python object that owns the store */
     begin_call(w);
     fmi2Status status = end_call(w, inner.Reset(w->inner));
-    if (status != fmi2OK && status != fmi2Warning) return status;
+    if (!succeeded(status)) return status;
+    w->state = S_INSTANTIATED;
     fmi2Status drained = drain_constructor_log(w); /* Reset re-runs the model's constructor */
     return drained > status ? drained : status;
 }
 
-/* The common shape: look up, apply the dead-instance policy, bracket the inner call. */
-#define GUARDED(name, policy, params, args)                                 \
-    fmi2Status fmi2##name params                                            \
-    {                                                                       \
-        Wrapper *w = registry_find(c, 0);                                   \
-        if (!w || !may_proceed(w, "fmi2" #name, policy)) return fmi2Error;  \
-        begin_call(w);                                                      \
-        return end_call(w, inner.name args);                                \
+/* The common shape: look up, check the state table and the dead-instance policy, bracket the inner call. */
+#define GUARDED(name, policy, params, args)                                           \
+    fmi2Status fmi2##name params                                                      \
+    {                                                                                 \
+        Wrapper *w = enter(c, "fmi2" #name, ALLOWED_##name, policy);                  \
+        if (!w) return fmi2Error;                                                     \
+        begin_call(w);                                                                \
+        return end_call(w, inner.name args);                                          \
+    }
+
+/* The same for get and set: both arrays are required when nvr > 0. */
+#define GUARDED_VALUES(name, type)                                                    \
+    fmi2Status fmi2##name(fmi2Component c, VR, type value[])                          \
+    {                                                                                 \
+        Wrapper *w = enter(c, "fmi2" #name, ALLOWED_##name, REFUSE_IF_DEAD);          \
+        if (!w) return fmi2Error;                                                     \
+        if (nvr) {                                                                    \
+            REQUIRE(w, "fmi2" #name, vr);                                             \
+            REQUIRE(w, "fmi2" #name, value);                                          \
+        }                                                                             \
+        begin_call(w);                                                                \
+        return end_call(w, inner.name(w->inner, vr, nvr, value));                     \
     }
 
 GUARDED(SetupExperiment, REFUSE_IF_DEAD,
         (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
          fmi2Boolean stopTimeDefined, fmi2Real stopTime),
         (w->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
-GUARDED(EnterInitializationMode, REFUSE_IF_DEAD, (fmi2Component c), (w->inner))
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Wrapper *w = enter(c, "fmi2EnterInitializationMode", ALLOWED_EnterInitializationMode, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.EnterInitializationMode(w->inner));
+    if (succeeded(status)) w->state = S_INIT_MODE;
+    return status;
+}
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    Wrapper *w = registry_find(c, 0);
-    if (!w || !may_proceed(w, "fmi2ExitInitializationMode", REFUSE_IF_DEAD)) return fmi2Error;
+    Wrapper *w = enter(c, "fmi2ExitInitializationMode", ALLOWED_ExitInitializationMode, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
     forget_shared(w);
     begin_call(w);
     sharing = w; /* the model may attach its store now (dynplat_guard_share) */
     fmi2Status status = end_call(w, inner.ExitInitializationMode(w->inner));
     sharing = NULL;
-    if (status >= fmi2Error) forget_shared(w);
+    if (succeeded(status))
+        w->state = S_STEP_COMPLETE;
+    else
+        forget_shared(w);
     return status;
 }
-GUARDED(Terminate, REFUSE_IF_DEAD, (fmi2Component c), (w->inner))
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Wrapper *w = enter(c, "fmi2Terminate", ALLOWED_Terminate, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.Terminate(w->inner));
+    if (succeeded(status)) w->state = S_TERMINATED;
+    return status;
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, VR, fmi2Real value[])
 {
-    Wrapper *w = registry_find(c, 0);
-    if (!w || !may_proceed(w, "fmi2GetReal", REFUSE_IF_DEAD)) return fmi2Error;
+    Wrapper *w = enter(c, "fmi2GetReal", ALLOWED_GetReal, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    if (nvr) {
+        REQUIRE(w, "fmi2GetReal", vr);
+        REQUIRE(w, "fmi2GetReal", value);
+    }
     if (get_shared(w, vr, nvr, value)) return fmi2OK;
     begin_call(w);
     return end_call(w, inner.GetReal(w->inner, vr, nvr, value));
 }
-GUARDED(GetInteger, REFUSE_IF_DEAD, (fmi2Component c, VR, fmi2Integer value[]), (w->inner, vr, nvr, value))
-GUARDED(GetBoolean, REFUSE_IF_DEAD, (fmi2Component c, VR, fmi2Boolean value[]), (w->inner, vr, nvr, value))
-GUARDED(GetString, REFUSE_IF_DEAD, (fmi2Component c, VR, fmi2String value[]), (w->inner, vr, nvr, value))
+GUARDED_VALUES(GetInteger, fmi2Integer)
+GUARDED_VALUES(GetBoolean, fmi2Boolean)
+GUARDED_VALUES(GetString, fmi2String)
+
 fmi2Status fmi2SetReal(fmi2Component c, VR, const fmi2Real value[])
 {
-    Wrapper *w = registry_find(c, 0);
-    if (!w || !may_proceed(w, "fmi2SetReal", REFUSE_IF_DEAD)) return fmi2Error;
+    Wrapper *w = enter(c, "fmi2SetReal", ALLOWED_SetReal, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    if (nvr) {
+        REQUIRE(w, "fmi2SetReal", vr);
+        REQUIRE(w, "fmi2SetReal", value);
+    }
     if (set_shared(w, vr, nvr, value)) return fmi2OK;
     begin_call(w);
     return end_call(w, inner.SetReal(w->inner, vr, nvr, value));
 }
-GUARDED(SetInteger, REFUSE_IF_DEAD, (fmi2Component c, VR, const fmi2Integer value[]), (w->inner, vr, nvr, value))
-GUARDED(SetBoolean, REFUSE_IF_DEAD, (fmi2Component c, VR, const fmi2Boolean value[]), (w->inner, vr, nvr, value))
-GUARDED(SetString, REFUSE_IF_DEAD, (fmi2Component c, VR, const fmi2String value[]), (w->inner, vr, nvr, value))
+GUARDED_VALUES(SetInteger, const fmi2Integer)
+GUARDED_VALUES(SetBoolean, const fmi2Boolean)
+GUARDED_VALUES(SetString, const fmi2String)
 
-/* FMU states are Python objects independent of the instance that made them, so a
- * replacement instance can restore them; pythonfmu's fmi2FreeFMUstate only drops
- * the reference to the state and never touches the (possibly dead) instance. */
-GUARDED(GetFMUstate, REFUSE_IF_DEAD, (fmi2Component c, fmi2FMUstate *state), (w->inner, state))
-GUARDED(SetFMUstate, REVIVE_IF_DEAD, (fmi2Component c, fmi2FMUstate state), (w->inner, state))
-GUARDED(FreeFMUstate, FORWARD_IF_DEAD, (fmi2Component c, fmi2FMUstate *state), (w->inner, state))
-GUARDED(SerializedFMUstateSize, REFUSE_IF_DEAD, (fmi2Component c, fmi2FMUstate state, size_t *size),
-        (w->inner, state, size))
-GUARDED(SerializeFMUstate, REFUSE_IF_DEAD, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
-        (w->inner, state, bytes, size))
-GUARDED(DeSerializeFMUstate, REVIVE_IF_DEAD,
-        (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state), (w->inner, bytes, size, state))
+/* pythonfmu's states are Python objects independent of the instance that made them, so a
+ * replacement instance can restore them; its fmi2FreeFMUstate only drops the reference to
+ * the state and never touches the (possibly dead) instance. */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    Wrapper *w = enter(c, "fmi2GetFMUstate", ALLOWED_GetFMUstate, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    REQUIRE(w, "fmi2GetFMUstate", state);
+    GuardState *s = target_state(w, "fmi2GetFMUstate", state);
+    if (!s) return fmi2Error;
+    fmi2FMUstate made = NULL;
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.GetFMUstate(w->inner, &made));
+    if (!succeeded(status) || !made) {
+        discard_new_state(s, state);
+        return status > fmi2Error ? status : fmi2Error;
+    }
+    keep_state(w, s, made, w->state, state);
+    return status;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    Wrapper *w = enter(c, "fmi2SetFMUstate", ALLOWED_SetFMUstate, FORWARD_IF_DEAD);
+    if (!w) return fmi2Error;
+    GuardState *s = state_find(state, 0);
+    if (!s) {
+        guard_error(w, "fmi2SetFMUstate", "FMUstate is not a state of this FMU");
+        return fmi2Error;
+    }
+    if (!may_proceed(w, "fmi2SetFMUstate", REVIVE_IF_DEAD)) return fmi2Error;
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.SetFMUstate(w->inner, s->inner));
+    if (succeeded(status)) w->state = s->fmi_state;
+    return status;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    Wrapper *w = enter(c, "fmi2FreeFMUstate", ALLOWED_FreeFMUstate, FORWARD_IF_DEAD);
+    if (!w) return fmi2Error;
+    if (!state || !*state) return fmi2OK; /* FMI 2.0: nothing to free */
+    GuardState *s = state_find(*state, 1);
+    if (!s) {
+        guard_error(w, "fmi2FreeFMUstate", "*FMUstate is not a state of this FMU");
+        return fmi2Error;
+    }
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.FreeFMUstate(w->inner, &s->inner));
+    s->magic = 0;
+    free(s);
+    *state = NULL;
+    return status;
+}
+
+/* The model's serialized size of a state; 0 = failed (logged). */
+static fmi2Status inner_serialized_size(Wrapper *w, GuardState *s, size_t *size)
+{
+    begin_call(w);
+    return end_call(w, inner.SerializedFMUstateSize(w->inner, s->inner, size));
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    Wrapper *w = enter(c, "fmi2SerializedFMUstateSize", ALLOWED_SerializedFMUstateSize, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    REQUIRE(w, "fmi2SerializedFMUstateSize", size);
+    GuardState *s = state_find(state, 0);
+    if (!s) {
+        guard_error(w, "fmi2SerializedFMUstateSize", "FMUstate is not a state of this FMU");
+        return fmi2Error;
+    }
+    size_t model = 0;
+    fmi2Status status = inner_serialized_size(w, s, &model);
+    if (succeeded(status)) *size = SERIAL_HEADER + model;
+    return status;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{
+    Wrapper *w = enter(c, "fmi2SerializeFMUstate", ALLOWED_SerializeFMUstate, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    REQUIRE(w, "fmi2SerializeFMUstate", bytes);
+    GuardState *s = state_find(state, 0);
+    if (!s) {
+        guard_error(w, "fmi2SerializeFMUstate", "FMUstate is not a state of this FMU");
+        return fmi2Error;
+    }
+    size_t model = 0;
+    fmi2Status status = inner_serialized_size(w, s, &model);
+    if (!succeeded(status)) return status;
+    if (size != SERIAL_HEADER + model) {
+        guard_error(w, "fmi2SerializeFMUstate", "size is %zu bytes; fmi2SerializedFMUstateSize gave %zu", size,
+                    SERIAL_HEADER + model);
+        return fmi2Error;
+    }
+    unsigned header[2] = {SERIAL_VERSION, s->fmi_state};
+    memcpy(bytes, SERIAL_TAG, sizeof SERIAL_TAG);
+    memcpy(bytes + sizeof SERIAL_TAG, header, sizeof header);
+    begin_call(w);
+    return end_call(w, inner.SerializeFMUstate(w->inner, s->inner, bytes + SERIAL_HEADER, model));
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
+{
+    Wrapper *w = enter(c, "fmi2DeSerializeFMUstate", ALLOWED_DeSerializeFMUstate, FORWARD_IF_DEAD);
+    if (!w) return fmi2Error;
+    REQUIRE(w, "fmi2DeSerializeFMUstate", state);
+    if (size) REQUIRE(w, "fmi2DeSerializeFMUstate", bytes);
+    unsigned header[2];
+    if (size < SERIAL_HEADER || memcmp(bytes, SERIAL_TAG, sizeof SERIAL_TAG) != 0) {
+        guard_error(w, "fmi2DeSerializeFMUstate", "the %zu bytes are not a serialized state of a dynplat-fmu FMU",
+                    size);
+        return fmi2Error;
+    }
+    memcpy(header, bytes + sizeof SERIAL_TAG, sizeof header);
+    if (header[0] != SERIAL_VERSION || !valid_fmi_state(header[1])) {
+        guard_error(w, "fmi2DeSerializeFMUstate", "serialized state format %u (this FMU reads %u) or FMI state %u "
+                    "is unknown", header[0], SERIAL_VERSION, header[1]);
+        return fmi2Error;
+    }
+    GuardState *s = target_state(w, "fmi2DeSerializeFMUstate", state);
+    if (!s) return fmi2Error;
+    if (!may_proceed(w, "fmi2DeSerializeFMUstate", REVIVE_IF_DEAD)) {
+        discard_new_state(s, state);
+        return fmi2Error;
+    }
+    fmi2FMUstate made = NULL;
+    begin_call(w);
+    fmi2Status status =
+        end_call(w, inner.DeSerializeFMUstate(w->inner, bytes + SERIAL_HEADER, size - SERIAL_HEADER, &made));
+    if (!succeeded(status) || !made) {
+        discard_new_state(s, state);
+        return status > fmi2Error ? status : fmi2Error;
+    }
+    keep_state(w, s, made, header[1], state);
+    return status;
+}
 
 GUARDED(GetDirectionalDerivative, REFUSE_IF_DEAD,
         (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
@@ -712,21 +1084,39 @@ GUARDED(SetRealInputDerivatives, REFUSE_IF_DEAD,
         (fmi2Component c, VR, const fmi2Integer order[], const fmi2Real value[]), (w->inner, vr, nvr, order, value))
 GUARDED(GetRealOutputDerivatives, REFUSE_IF_DEAD,
         (fmi2Component c, VR, const fmi2Integer order[], fmi2Real value[]), (w->inner, vr, nvr, order, value))
-GUARDED(DoStep, REFUSE_IF_DEAD,
-        (fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-         fmi2Boolean noSetFMUStatePriorToCurrentPoint),
-        (w->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Wrapper *w = enter(c, "fmi2DoStep", ALLOWED_DoStep, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    if (!__builtin_isfinite(currentCommunicationPoint)) {
+        guard_error(w, "fmi2DoStep", "currentCommunicationPoint = %g is not finite", currentCommunicationPoint);
+        return fmi2Error;
+    }
+    begin_call(w);
+    fmi2Status status = end_call(w, inner.DoStep(w->inner, currentCommunicationPoint, communicationStepSize,
+                                                 noSetFMUStatePriorToCurrentPoint));
+    if (status == fmi2Discard) w->state = S_STEP_FAILED;
+    return status;
+}
 GUARDED(CancelStep, REFUSE_IF_DEAD, (fmi2Component c), (w->inner))
 
-GUARDED(GetStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), (w->inner, s, value))
-GUARDED(GetRealStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value),
-        (w->inner, s, value))
-GUARDED(GetIntegerStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value),
-        (w->inner, s, value))
-GUARDED(GetBooleanStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value),
-        (w->inner, s, value))
-GUARDED(GetStringStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind s, fmi2String *value),
-        (w->inner, s, value))
+/* The status inquiries with their result pointer required. */
+#define GUARDED_STATUS(name, type)                                                    \
+    fmi2Status fmi2##name(fmi2Component c, const fmi2StatusKind s, type *value)       \
+    {                                                                                 \
+        Wrapper *w = enter(c, "fmi2" #name, ALLOWED_##name, REFUSE_IF_DEAD);          \
+        if (!w) return fmi2Error;                                                     \
+        REQUIRE(w, "fmi2" #name, value);                                              \
+        begin_call(w);                                                                \
+        return end_call(w, inner.name(w->inner, s, value));                           \
+    }
+GUARDED_STATUS(GetStatus, fmi2Status)
+GUARDED_STATUS(GetRealStatus, fmi2Real)
+GUARDED_STATUS(GetIntegerStatus, fmi2Integer)
+GUARDED_STATUS(GetBooleanStatus, fmi2Boolean)
+GUARDED_STATUS(GetStringStatus, fmi2String)
 
 /* ---- one communication step in one call ----
  *
@@ -736,7 +1126,7 @@ GUARDED(GetStringStatus, REFUSE_IF_DEAD, (fmi2Component c, const fmi2StatusKind 
  * fmi2Warning. *failed is then 0, 1 or 2 (which call), else -1; the result is the worst
  * status. A set or get with no references is skipped.
  */
-FMI2_EXPORT fmi2Status dynplat_guard_step(fmi2Component c, const fmi2ValueReference in_vr[], size_t n_in,
+FMI2_Export fmi2Status dynplat_guard_step(fmi2Component c, const fmi2ValueReference in_vr[], size_t n_in,
                                           const fmi2Real in[], fmi2Real t, fmi2Real h,
                                           fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                           const fmi2ValueReference out_vr[], size_t n_out, fmi2Real out[],
