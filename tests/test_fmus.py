@@ -428,3 +428,41 @@ def test_processes_that_loaded_the_fmus_exit_cleanly(built_fmus, tmp_path):
         run = subprocess.run([sys.executable, str(script), folder, "Platform", "Feedforward", "ControlSum"],
                              capture_output=True, text=True)
         assert run.returncode == 0, run.stderr[-500:]
+
+
+# ---- value references and experiment setup (FMI 2.0 section 2.1.7: a reference names one variable) ----
+def errors_naming(host, text):
+    return [m for s, _, m in host.messages if s == ERROR and text in m]
+
+
+def test_references_beyond_the_model_give_fmi2error_naming_them_and_the_instance_stays_usable(hosts):
+    host = hosts("ControlSum")
+    n = len(host.model_description.modelVariables)
+    t_on, = vr(host, "t_on")
+    # pythonfmu's signed int turned 2**32 - 13 into -13, which indexed t_on from the end
+    assert host.status("setReal", [2 ** 32 - n + t_on], [5.0]) == ERROR
+    assert errors_naming(host, str(2 ** 32 - n + t_on))
+    host.fmu.setupExperiment(startTime=0.0)
+    host.fmu.enterInitializationMode()
+    assert host.get(t_on) == [float(next(v.start for v in host.model_description.modelVariables
+                                         if v.name == "t_on"))]
+    assert host.status("getReal", [n]) == ERROR  # in Initialization Mode, where outputs are computed
+    host.fmu.exitInitializationMode()
+    outputs = vr(host, "V1", "V2")
+    assert host.status("getReal", outputs) == OK  # the fast path remembers this list
+    for call, args in (("getReal", ([2 ** 32 - 1],)), ("getReal", (outputs + [n],)), ("getInteger", ([n + 5],)),
+                       ("getBoolean", ([2 ** 31],)), ("getString", ([2 ** 32 - 1],)), ("setReal", ([n], [1.0])),
+                       ("setInteger", ([2 ** 31], [1])), ("setBoolean", ([n], [True])), ("setString", ([n], ["a"]))):
+        host.clear()
+        assert host.status(call, *args) == ERROR, call
+        bad = [r for r in args[0] if r >= n][0]
+        assert errors_naming(host, f"value reference {bad} "), (call, host.messages)
+    assert host.status("doStep", 0.0, H) == OK
+    assert host.status("getReal", outputs) == OK
+
+
+@pytest.mark.parametrize("start_time", [math.nan, math.inf, -math.inf])
+def test_setup_experiment_refuses_a_start_time_that_is_not_finite(hosts, start_time):
+    host = hosts("ControlSum")
+    assert host.status("setupExperiment", None, start_time) == ERROR
+    assert errors_naming(host, "start time")

@@ -14,6 +14,12 @@ The Real inputs and outputs are also kept in two C arrays shared with the guard 
 Real store"), so that a host's fmi2SetReal and fmi2GetReal on them need no Python call: the
 slave reads its inputs from the array when it steps or is asked in Python, and writes its
 outputs there whenever they change. The Python list `_values` stays the slave's own store.
+
+Value references arrive from pythonfmu as a signed C int, so a reference of 2^31 or more is a
+negative Python int: every access checks that each reference names a variable and refuses
+the others with fmi2Error, naming the reference as the host passed it (unsigned).
+
+Serialized FMU states use the data-only format of fmu_state.py.
 """
 from __future__ import annotations
 
@@ -22,7 +28,6 @@ import ctypes
 import functools
 import math
 import os
-import pickle
 import struct
 import warnings
 from pathlib import Path
@@ -32,11 +37,13 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .. import __version__
+from . import fmu_state
 from .ports import BOOLEAN, INTEGER, REAL, STRING, Port
 
 _VARIABLE_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _PYTHON_TYPE = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
 _INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED = "instantiated", "initialization", "stepping", "terminated"
+_PHASES = (_INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED)
 
 
 class DynplatSlave(Fmi2Slave):
@@ -115,7 +122,13 @@ class DynplatSlave(Fmi2Slave):
         return result
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._start_time = float(start_time)
+        # pythonfmu 0.7 passes the start time only; a Python caller may give the stop time.
+        if not math.isfinite(start_time):
+            self._error(f"fmi2SetupExperiment: start time {start_time} is not finite; refused")
+        elif stop_time is not None and not stop_time >= start_time:
+            self._error(f"fmi2SetupExperiment: stop time {stop_time} is before the start time {start_time}; refused")
+        else:
+            self._start_time = float(start_time)
 
     def enter_initialization_mode(self, *args):
         if self._phase != _INSTANTIATED:
@@ -135,7 +148,8 @@ class DynplatSlave(Fmi2Slave):
         from the parameters and inputs set so far (libcosim and Ecos read and pass them on
         before fmi2ExitInitializationMode). Each read builds a fresh core, since any value may
         still change; exit builds the one that steps. A bad parameter is reported at exit."""
-        if any(self._ports[vr].causality == "output" for vr in vrs):
+        ports = self._ports
+        if any(0 <= vr < len(ports) and ports[vr].causality == "output" for vr in vrs):
             try:
                 self._compute_initial_outputs()
             except ValueError:
@@ -238,7 +252,10 @@ class DynplatSlave(Fmi2Slave):
         ports, values = self._ports, self._values
         result = []
         for vr in vrs:
-            if ports[vr].type != type_:
+            if not 0 <= vr < len(ports):
+                self._unknown_reference(vr)
+                result.append(_PYTHON_TYPE[type_]())
+            elif ports[vr].type != type_:
                 self._error(f"variable {ports[vr].name} is {ports[vr].type}, not {type_}")
                 result.append(_PYTHON_TYPE[type_]())
             else:
@@ -253,6 +270,9 @@ class DynplatSlave(Fmi2Slave):
     def _set_values(self, vrs, values, type_):
         ports, store, phase = self._ports, self._values, self._phase
         for vr, value in zip(vrs, values):
+            if not 0 <= vr < len(ports):
+                self._unknown_reference(vr)
+                continue
             port = ports[vr]
             if port.type != type_:
                 self._error(f"variable {port.name} is {port.type}, not {type_}")
@@ -269,6 +289,10 @@ class DynplatSlave(Fmi2Slave):
                 self._error(f"{port.name} = {value} is above its maximum {port.max}; value refused")
             else:
                 store[vr] = value
+
+    def _unknown_reference(self, vr):
+        self._error(f"value reference {vr % 2 ** 32} is unknown (this model has {len(self._ports)} variables, "
+                    f"references 0 to {len(self._ports) - 1}); refused")
 
     # pythonfmu calls get_real and set_real once per FMI call with fresh lists; a master repeats
     # the same value references every step. The last such list is remembered with how to
@@ -338,18 +362,61 @@ class DynplatSlave(Fmi2Slave):
                               "start_time": self._start_time, "core": self.core})
 
     def _set_fmu_state(self, state):
+        if type(state) is _RefusedState:
+            self._error(f"fmi2SetFMUstate: the state given to fmi2DeSerializeFMUstate was refused: {state.reason}; "
+                        "the instance keeps its current state")
+            return
         state = copy.deepcopy(state)
         self._values, self._phase = state["values"], state["phase"]
         self._start_time, self.core = state["start_time"], state["core"]
         self._write_shared()
 
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    # pythonfmu calls these two on the class (no instance to log to), and a raise there would
+    # end the instance with fmi2Fatal: bytes that are refused decode to a _RefusedState, which
+    # fmi2SetFMUstate reports as fmi2Error.
+    @classmethod
+    def _fmu_state_to_bytes(cls, state) -> bytes:
+        if type(state) is _RefusedState:
+            return state.data
+        return fmu_state.encode(state, cls.MODEL_NAME)
 
-    @staticmethod
-    def _fmu_state_from_bytes(data: bytes):
-        return pickle.loads(data)
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes):
+        try:
+            state = fmu_state.decode(data, cls.MODEL_NAME)
+            cls._check_state(state)
+        except fmu_state.StateError as e:
+            return _RefusedState(str(e), bytes(data))
+        return state
+
+    @classmethod
+    def _check_state(cls, state) -> None:
+        """StateError unless state has the shape _get_fmu_state gives this model."""
+        if type(state) is not dict or set(state) != {"values", "phase", "start_time", "core"}:
+            raise fmu_state.StateError("not a state dictionary with values, phase, start_time and core")
+        ports, values = cls.ports(), state["values"]
+        if type(values) is not list or len(values) != len(ports):
+            raise fmu_state.StateError(f"expected a list of {len(ports)} variable values")
+        for port, value in zip(ports, values):
+            if type(value) not in _STATE_TYPES[port.type]:
+                raise fmu_state.StateError(f"value {value!r} of {port.name} is not {port.type}")
+        if state["phase"] not in _PHASES:
+            raise fmu_state.StateError(f"unknown phase {state['phase']!r}")
+        if type(state["start_time"]) is not float or not math.isfinite(state["start_time"]):
+            raise fmu_state.StateError(f"start time {state['start_time']!r} is not a finite float")
+
+
+# The Python types a variable's value may have in a state (a Real's start may be written as an int).
+_STATE_TYPES = {REAL: (float, int), INTEGER: (int,), BOOLEAN: (bool,), STRING: (str,)}
+
+
+class _RefusedState:
+    """What fmi2DeSerializeFMUstate gives for bytes it refuses: why, and the bytes as given."""
+
+    __slots__ = ("reason", "data")
+
+    def __init__(self, reason: str, data: bytes):
+        self.reason, self.data = reason, data
 
 
 class _SharedStore:
