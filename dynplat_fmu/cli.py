@@ -1,5 +1,8 @@
-"""The `dynplat` command line. User mistakes print one line and exit 2, never a traceback;
-a simulation an FMU refused prints one line naming instance, variable and time and exits 1."""
+"""The `dynplat` command line. User mistakes (and a result that cannot be written) print one
+line and exit 2, never a traceback; a simulation an FMU refused prints one line naming
+instance, variable and time and exits 1; SIGINT or SIGTERM during a run prints one line and
+exits 128 + the signal number (130, 143). A run that does not complete leaves an earlier
+result file as it was and keeps its rows in <name>.partial.csv."""
 from __future__ import annotations
 
 import argparse
@@ -12,6 +15,13 @@ REPO_SSP = Path("ssp")
 
 class UserError(Exception):
     """A mistake of the user's (bad path, bad value): reported in one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (the usage stays in --help)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _build(args) -> None:
@@ -77,11 +87,12 @@ def _simulate(args) -> None:
     step = args.step_size
     decimation = args.decimation
     if args.output_interval is not None:
+        from .master import whole_steps
         from .ssp.reader import read_ssp
         if step is None:
             with read_ssp(ssp, require_fmus=False) as loaded:
                 step = loaded.system.step_size
-        decimation = max(1, round(args.output_interval / step))
+        decimation = whole_steps(args.output_interval, step, "output interval")
     simulate(ssp, output, stop_time=args.stop_time, step_size=args.step_size, overrides=_parse_sets(args.set),
              algorithm=args.algorithm, record=args.record, decimation=decimation,
              progress=not args.no_progress, real_time=args.real_time)
@@ -180,7 +191,7 @@ def _env(args) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="dynplat", description=__doc__)
+    parser = _Parser(prog="dynplat", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", help="build the FMUs into fmus/ and the SSPs into ssp/")
@@ -204,8 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     sim.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     sim.add_argument("--output-file", help="result CSV (default: <system>_result.csv)")
     sim.add_argument("--record", nargs="+", metavar="INSTANCE.VAR", help="variables to record (default: all outputs)")
-    sim.add_argument("--decimation", type=int, default=1, help="record every n-th step")
-    sim.add_argument("--output-interval", type=float, help="record interval in s (rounded to whole steps)")
+    record_every = sim.add_mutually_exclusive_group()
+    record_every.add_argument("--decimation", type=int, default=1, help="record every n-th step")
+    record_every.add_argument("--output-interval", type=float, help="record interval in s (a whole number of steps)")
     sim.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
                      help="pace the run against the wall clock")
     sim.add_argument("--no-progress", action="store_true")
@@ -240,16 +252,28 @@ def main(argv: list[str] | None = None) -> int:
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
 
     args = parser.parse_args(argv)
-    from .master.execution import SimulationError, UserInputError
+    from .master import Interrupted, SimulationError, UserInputError
     from .ssp.writer import SspError
     try:
         args.run(args)
-    except (UserError, UserInputError, SspError, FileNotFoundError) as e:
-        print(f"dynplat {args.command}: error: {e}", file=sys.stderr)
+    except (UserError, UserInputError, SspError) as e:
+        print(f"dynplat {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file that cannot be read or written: a missing file, a full disk
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"dynplat {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     except SimulationError as e:
-        print(f"dynplat {args.command}: simulation failed: {e} (rows computed so far are kept)", file=sys.stderr)
+        kept = f"; the rows computed before are in {e.partial}" if e.partial else ""
+        print(f"dynplat {args.command}: simulation failed: {e}{kept}", file=sys.stderr)
         return 1
+    except Interrupted as e:
+        kept = f"; the rows computed before are in {e.partial}" if e.partial else ""
+        print(f"dynplat {args.command}: interrupted by {e}{kept}; no result written", file=sys.stderr)
+        return 128 + e.signal
+    except KeyboardInterrupt:
+        print(f"dynplat {args.command}: interrupted by SIGINT", file=sys.stderr)
+        return 130
     except RuntimeError as e:  # e.g. no C compiler for the guard library
         print(f"dynplat {args.command}: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return 1

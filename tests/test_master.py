@@ -103,7 +103,8 @@ def test_failure_names_instance_variable_and_time_and_keeps_rows(built_fmus, tmp
     assert (error.instance, error.variable) == ("Platform", "payload_mass")
     assert error.time == pytest.approx(0.1, abs=H)
     assert "minimum" in str(error)
-    kept = load(tmp_path / "r.csv")["time"]
+    assert error.partial == tmp_path / "r.partial.csv" and not (tmp_path / "r.csv").exists()
+    kept = load(error.partial)["time"]
     assert kept[-1] == pytest.approx(0.1, abs=H) and len(kept) > 100
 
 

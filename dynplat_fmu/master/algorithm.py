@@ -21,13 +21,14 @@ h, so Platform -> EquilibriumPoint -> ControlSum -> Platform lags two steps (1.3
 from __future__ import annotations
 
 from ..ssp.model import System
+from .execution import UserInputError
 
 
 def stepping_order(system: System, end_sampled: set[str], feedthrough: dict[str, set[str]]) -> list[str]:
     """The Gauss-Seidel order: the "start" FMUs in system order, then the "end" blocks by
     Kahn's algorithm on the connections among them. A cycle among "end" blocks is cut at a
     block without direct feedthrough on its open inputs (fewest unplaced predecessors
-    first); a cycle of feedthrough blocks only is an algebraic loop (ValueError)."""
+    first); a cycle of feedthrough blocks only is an algebraic loop (UserInputError)."""
     names = [c.name for c in system.components]
     order = [n for n in names if n not in end_sampled]
     blocks = [n for n in names if n in end_sampled]
@@ -45,7 +46,8 @@ def stepping_order(system: System, end_sampled: set[str], feedthrough: dict[str,
                 src not in placed and connector in feedthrough.get(n, ()) for src, connector in open_inputs[n])]
             if not ready:
                 loop = ", ".join(n for n in blocks if n not in placed)
-                raise ValueError(f"algebraic loop through direct-feedthrough instances: {loop}")
+                raise UserInputError(f"the system has an algebraic loop through the direct-feedthrough "
+                                     f"instances {loop}: this master cannot solve it")
             ready = [min(ready, key=lambda n: len(preds[n] - placed))]
         order.append(ready[0])
         placed.add(ready[0])

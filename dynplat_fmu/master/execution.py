@@ -6,15 +6,31 @@ every step, *manipulators* (manipulators.py) change variables at given times.
 
 Signals flow through one flat list, `values`: every instance writes its connected and
 recorded Real outputs into a contiguous slice of it after each doStep, and builds its
-inputs from it (with the connection's linear transformation). The FMI calls go straight to
-the FMU's C functions with preallocated ctypes arrays.
+inputs from it (with the connection's unit conversion and linear transformation). The FMI
+calls go straight to the FMU's C functions with preallocated ctypes arrays.
+
+Units (SSP 1.0): a parameter value is converted from its SSV unit to the FMU variable's unit,
+and a connection from the start connector's unit to the end connector's before its linear
+transformation (none with suppressUnitConversion). A unit must be defined in the SSP file
+that uses it; a name without a definition is accepted only where it is the FMU variable's
+own unit. A connection between different quantities (m to rad) is refused unless it has a
+linear transformation, which is then the whole map (a gain, e.g. V per m), or suppresses
+unit conversion; a connector whose unit is another quantity than its FMU variable's, and
+names that cannot be compared, are refused.
+
+An FMU is extracted once per process (by content) and its folder reused by later runs: a
+pythonfmu library stays mapped after dlclose, so a fresh folder per run would map a new
+copy each time. The folders go when the process exits.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
+import hashlib
 import operator
 import shutil
 import struct
+import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
@@ -25,9 +41,29 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE, fmi2True
 
 from ..build.model_description import VENDOR_TOOL
 from ..host_callbacks import callback_functions, restore_console_logger
-from ..ssp.model import BOOLEAN, INTEGER, REAL, STRING, System
+from ..ssp.model import BASE_UNITS, BOOLEAN, INTEGER, REAL, STRING, System, Unit, conversion
 
 _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
+
+
+_extracted: dict[str, str] = {}    # sha256 of an FMU file -> its folder, for this process
+_extract_root: list[str] = []      # the one temporary folder holding them
+
+
+def _remove_extractions() -> None:
+    for root in _extract_root:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def extracted(fmu: Path) -> str:
+    """The folder FMU `fmu` is extracted into, shared by every run in this process."""
+    digest = hashlib.sha256(fmu.read_bytes()).hexdigest()
+    if digest not in _extracted:
+        if not _extract_root:
+            _extract_root.append(tempfile.mkdtemp(prefix="dynplat_fmus_"))
+            atexit.register(_remove_extractions)
+        _extracted[digest] = extract(str(fmu), unzipdir=str(Path(_extract_root[0]) / digest[:16]))
+    return _extracted[digest]
 
 
 def input_sampling(fmu: Path) -> str:
@@ -41,6 +77,8 @@ def input_sampling(fmu: Path) -> str:
 class SimulationError(Exception):
     """An FMU refused a call: names the instance, the variable (if any) and the time."""
 
+    partial: Path | None = None   # set by simulate(): the file holding the rows computed before
+
     def __init__(self, instance: str, time: float, what: str, message: str = "", variable: str | None = None):
         self.instance, self.time, self.variable = instance, time, variable
         where = f"{instance}.{variable}" if variable else instance
@@ -50,6 +88,34 @@ class SimulationError(Exception):
 
 class UserInputError(ValueError):
     """A mistake in what the user asked for (unknown variable, bad value)."""
+
+
+def _fmu_units(md) -> dict:
+    """{name: Unit} of an FMU's UnitDefinitions; a unit without BaseUnit is known by name only (str)."""
+    return {u.name: Unit(u.name, tuple(getattr(u.baseUnit, b) for b in BASE_UNITS), u.baseUnit.factor,
+                         u.baseUnit.offset) if u.baseUnit is not None else u.name for u in md.unitDefinitions}
+
+
+def _compose(first, then):
+    """The affine map x -> then(first(x)), each given as (factor, offset)."""
+    return then[0] * first[0], then[0] * first[1] + then[1]
+
+
+def _convert(source, target, where: str):
+    """(factor, offset) from unit `source` to `target`: Unit definitions, names without one (str),
+    or None for "no unit declared" (nothing to convert or check)."""
+    if source is None or target is None:
+        return 1.0, 0.0
+    if isinstance(source, Unit) and isinstance(target, Unit):
+        try:
+            return conversion(source, target)
+        except ValueError as e:
+            raise UserInputError(f"{where}: the units {e}") from None
+    names = [u.name if isinstance(u, Unit) else u for u in (source, target)]
+    if names[0] == names[1]:
+        return 1.0, 0.0
+    undefined = " and ".join(repr(n) for n, u in zip(names, (source, target)) if not isinstance(u, Unit))
+    raise UserInputError(f"{where}: cannot convert {names[0]!r} to {names[1]!r}: no definition of {undefined}")
 
 
 class _Messages:
@@ -86,6 +152,14 @@ class Instance:
     slot: int = 0                                    # first slot of its outputs in `values`
     feedthrough: set = field(default_factory=set)    # inputs some output depends on at the same instant
     end_sampled: bool = False                        # inputs are the sample at t + h (algorithm.py)
+    units: dict = field(default_factory=dict)        # the FMU's unit definitions (_fmu_units)
+
+    def unit(self, name: str):
+        """The unit of variable `name`: its Unit, its unit's name when the FMU does not define it,
+        or None when it declares none."""
+        v = self.variables[name]
+        declared = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        return self.units.get(declared, declared) if declared else None
 
     def prepare(self, c_time, c_step):
         """The per-step call arguments; c_time and c_step are the execution's doubles that
@@ -139,32 +213,104 @@ class Execution:
 
     def __init__(self, loaded, overrides: dict | None = None, record: list[str] | None = None, echo_log=False):
         self.system: System = loaded.system
+        self.units = loaded.units
         self.messages = _Messages(echo_log)
         self.time = self.system.start_time
         self.step_index = 0
         self._c_time, self._c_step = ctypes.c_double(), ctypes.c_double()  # advance()'s arguments
         self.instances: dict[str, Instance] = {}
-        self._unzipped = []
-        for component in self.system.components:
-            path = loaded.fmu_path(component)
-            md = read_model_description(str(path))
-            directory = extract(str(path))
-            self._unzipped.append(directory)
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier,
-                            instanceName=component.name)
-            inputs = {v.name for v in md.modelVariables if v.causality == "input"}
-            # An output without declared dependencies depends on every input.
-            feedthrough = set().union(*[inputs if u.dependencies is None else {d.name for d in u.dependencies}
-                                        for u in md.outputs])
-            self.instances[component.name] = Instance(component.name, fmu, {v.name: v for v in md.modelVariables},
-                                                      feedthrough=feedthrough,
-                                                      end_sampled=input_sampling(path) == "end")
-        self._plan_signals(record)
-        parameters = {f"{c.name}.{p.name}": p.value for c in self.system.components for p in c.parameters}
-        parameters.update(overrides or {})
-        self.start_values = {name: self._check_value(name, value) for name, value in parameters.items()}
+        try:
+            for component in self.system.components:
+                self._load(component, loaded.fmu_path(component))
+                self._check_connector_units(component)
+            self._plan_signals(record)
+            parameters = {f"{c.name}.{p.name}": self._parameter_value(c, p) for c in self.system.components
+                          for p in c.parameters}
+            parameters.update(overrides or {})
+            self.start_values = {name: self._check_value(name, value) for name, value in parameters.items()}
+        except BaseException:
+            self.close()
+            raise
 
     # -- set-up ---------------------------------------------------------------------------
+    def _load(self, component, path: Path):
+        try:
+            md = read_model_description(str(path))
+            directory = extracted(path)
+        except zipfile.BadZipFile:
+            raise UserInputError(f"component {component.name}: {path} is not an FMU (not a zip archive)") from None
+        except OSError:
+            raise
+        except Exception as e:  # noqa: BLE001 - fmpy's errors for a broken modelDescription
+            raise UserInputError(f"component {component.name}: {path} is not a valid FMU: "
+                                 f"{' '.join(str(e).split())}") from None
+        if md.coSimulation is None:
+            raise UserInputError(f"component {component.name}: {path} is not a co-simulation FMU")
+        try:
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=component.name)
+        except Exception as e:  # noqa: BLE001 - fmpy raises a bare Exception for a missing or bad library
+            raise UserInputError(f"component {component.name}: {path}: {e}") from None
+        inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+        # An output without declared dependencies depends on every input.
+        feedthrough = set().union(*[inputs if u.dependencies is None else {d.name for d in u.dependencies}
+                                    for u in md.outputs])
+        self.instances[component.name] = Instance(component.name, fmu, {v.name: v for v in md.modelVariables},
+                                                  feedthrough=feedthrough, end_sampled=input_sampling(path) == "end",
+                                                  units=_fmu_units(md))
+
+    def _check_connector_units(self, component):
+        """Every connector unit is defined and the same quantity as its FMU variable's."""
+        inst = self.instances[component.name]
+        for k in component.connectors:
+            if k.unit is not None and k.name in inst.variables:
+                where = f"connector {component.name}.{k.name}"
+                fmu_unit = inst.unit(k.name)
+                _convert(self._ssp_unit(k.unit, fmu_unit, where), fmu_unit, f"{where} against its FMU variable")
+
+    def _ssp_unit(self, name: str | None, fmu_unit, where: str):
+        """The SSP's unit `name` (None: the FMU variable's own unit `fmu_unit`)."""
+        if name is None:
+            return fmu_unit
+        if name in self.units:
+            return self.units[name]
+        if name == (fmu_unit.name if isinstance(fmu_unit, Unit) else fmu_unit):
+            return fmu_unit
+        raise UserInputError(f"{where}: unit {name!r} has no definition in the SSP (SSP 1.0: a unit must "
+                             "reference an ssc:Unit in the Units of the file that uses it)")
+
+    def _parameter_value(self, component, p):
+        """p's value in the FMU variable's unit."""
+        qualified = f"{component.name}.{p.name}"
+        inst, _ = self.variable(qualified)
+        if p.unit is None or p.type != REAL or isinstance(p.value, (bool, str)):
+            return p.value
+        fmu_unit = inst.unit(p.name)
+        factor, offset = _convert(self._ssp_unit(p.unit, fmu_unit, f"parameter {qualified}"), fmu_unit,
+                                  f"parameter {qualified}")
+        return p.value if (factor, offset) == (1.0, 0.0) else factor * p.value + offset
+
+    def _connection_map(self, c) -> tuple[float, float]:
+        """(factor, offset) from the start FMU's value to the end FMU's: unit conversions and the
+        linear transformation (SSP 1.0: converted to the end connector's unit first)."""
+        where = f"connection {c.start_element}.{c.start_connector} -> {c.end_element}.{c.end_connector}"
+        t = c.transformation
+        transformation = (t.factor, t.offset) if t else (1.0, 0.0)
+        if c.suppress_unit_conversion:
+            return transformation
+        ends = []
+        for element, name in ((c.start_element, c.start_connector), (c.end_element, c.end_connector)):
+            fmu_unit = self.instances[element].unit(name)
+            connector = next((k for k in self.system.component(element).connectors if k.name == name), None)
+            ends.append((fmu_unit, self._ssp_unit(connector.unit if connector else None, fmu_unit,
+                                                  f"{where}: connector {element}.{name}")))
+        (start_fmu, start), (end_fmu, end) = ends
+        out = _convert(start_fmu, start, f"{where}: start connector against its FMU variable")
+        if not (t and isinstance(start, Unit) and isinstance(end, Unit) and start.exponents != end.exponents):
+            out = _compose(out, _convert(start, end, where))
+        out = _compose(out, transformation)
+        return _compose(out, _convert(end, end_fmu, f"{where}: end connector against its FMU variable"))
+
     def variable(self, qualified: str):
         instance, _, name = qualified.partition(".")
         if instance not in self.instances:
@@ -225,9 +371,8 @@ class Execution:
             if v.type != REAL or source.type != REAL:
                 raise UserInputError(f"connection {c.start_element}.{c.start_connector} -> {element}.{connector}: "
                                      "only Real connections are supported")
-            t = c.transformation
-            inst.inputs.append((v.valueReference, self.slots[f"{c.start_element}.{c.start_connector}"],
-                                t.factor if t else 1.0, t.offset if t else 0.0))
+            factor, offset = self._connection_map(c)
+            inst.inputs.append((v.valueReference, self.slots[f"{c.start_element}.{c.start_connector}"], factor, offset))
         for inst in self.instances.values():
             inst.inputs.sort()  # by value reference: consecutive inputs reach the FMU as one run
         self.recorded = list(dict.fromkeys(record))
@@ -364,15 +509,17 @@ class Execution:
         return row
 
     def close(self):
+        """Terminate and free every instance and unload its library (also those never
+        instantiated); safe to call twice."""
         for inst in self.instances.values():
             if inst.fmu.component is not None:
                 try:
                     inst.fmu.terminate()
                 except Exception:
                     pass  # an FMU that failed may refuse to terminate; free it anyway
-                inst.fmu.freeInstance()
+                inst.fmu.fmi2FreeInstance(inst.fmu.component)
                 inst.fmu.component = None
-        for directory in self._unzipped:
-            shutil.rmtree(directory, ignore_errors=True)
-        self._unzipped.clear()
+            if inst.fmu.dll is not None:
+                inst.fmu.freeLibrary()
+                inst.fmu.dll = None
         restore_console_logger()  # this master's logger goes away with it

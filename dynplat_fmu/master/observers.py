@@ -1,6 +1,9 @@
 """Observers: see every communication step, change nothing (libcosim's observer role)."""
 from __future__ import annotations
 
+import errno
+import os
+import secrets
 import sys
 import time as _time
 from pathlib import Path
@@ -8,8 +11,12 @@ from pathlib import Path
 
 class CsvRecorder:
     """Streams the recorded variables to a CSV in fmpy's format (quoted header, `time`
-    first, one row per recorded step). Rows are flushed as they go, so a failed run keeps
-    everything computed before the failure.
+    first, one row per recorded step).
+
+    The rows go to a temporary file beside `path`, which replaces `path` (os.replace) only
+    when the run completes: a failed, interrupted or killed run leaves an earlier result
+    untouched. A failed run's rows are kept as `partial` (<stem>.partial<suffix>). A `path`
+    that exists and is not a regular file (/dev/null, a pipe) is written directly.
 
     Args:
         path: the CSV file.
@@ -17,15 +24,30 @@ class CsvRecorder:
     """
 
     def __init__(self, path: Path, decimation: int = 1):
-        if decimation < 1:
-            raise ValueError(f"decimation must be >= 1, not {decimation}")
+        if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
+            raise ValueError(f"decimation must be a whole number >= 1, not {decimation!r}")
         self.path, self.decimation = Path(path), decimation
+        self.partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
         self._file = None
+        self._temporary: Path | None = None
+        self._kept: Path | None = None
         self.rows = 0
 
-    def start(self, execution):
+    def open(self) -> None:
+        """Create the temporary file (OSError when the place cannot be written)."""
+        if self.path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, "is a folder", str(self.path))
+        if self.path.exists() and not self.path.is_file():
+            self._file = open(self.path, "w", buffering=1 << 16)
+            return
+        existing = next(p for p in self.path.parents if p.exists())
+        if not existing.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, f"{existing} is not a folder", str(self.path))
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", buffering=1 << 16)
+        self._temporary = self.path.with_name(f".{self.path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+        self._file = open(self._temporary, "x", buffering=1 << 16)
+
+    def start(self, execution):
         self._file.write(",".join(f'"{n}"' for n in ["time", *execution.recorded]) + "\n")
         self.record(execution)
 
@@ -38,9 +60,38 @@ class CsvRecorder:
             self.record(execution)
 
     def finish(self, execution, completed: bool):
-        if completed and execution.step_index % self.decimation:
+        """Completed: the last row, then the file replaces `path` (OSError if it cannot be
+        written). Not completed: see `abandon`."""
+        if not completed:
+            self.abandon()
+            return
+        if execution.step_index % self.decimation:
             self.record(execution)
         self._file.close()
+        if self._temporary is not None:
+            os.replace(self._temporary, self.path)
+            self._temporary = None
+
+    def abandon(self) -> Path | None:
+        """Close without touching `path`; the rows written so far move to `partial`, which is
+        returned (None when there are none; the same answer when called again). Never raises:
+        it runs while another error is being reported."""
+        if self._file is not None and not self._file.closed:
+            try:
+                self._file.close()
+            except OSError:
+                pass  # a full disk: keep what reached the file
+        if self._temporary is not None:
+            temporary, self._temporary = self._temporary, None
+            try:
+                if self.rows:
+                    os.replace(temporary, self.partial)
+                    self._kept = self.partial
+                else:
+                    temporary.unlink()
+            except OSError:
+                pass
+        return self._kept
 
 
 class Progress:

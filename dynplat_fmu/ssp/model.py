@@ -9,6 +9,9 @@ from dataclasses import dataclass, field
 
 REAL, INTEGER, BOOLEAN, STRING = "Real", "Integer", "Boolean", "String"
 
+# The exponents of an ssc:BaseUnit (and of FMI 2.0's BaseUnit), in this order.
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
 
 @dataclass
 class Parameter:
@@ -17,6 +20,29 @@ class Parameter:
     value: float | int | bool | str
     type: str = REAL
     unit: str | None = None
+
+
+@dataclass(frozen=True)
+class Unit:
+    """An ssc:Unit (or an FMI 2.0 Unit): a value v in this unit is factor v + offset in the SI
+    base units raised to `exponents` (BASE_UNITS order)."""
+    name: str
+    exponents: tuple[int, ...] = (0,) * len(BASE_UNITS)
+    factor: float = 1.0
+    offset: float = 0.0
+
+    def dimension(self) -> str:
+        """The exponents in words, e.g. 'kg m s-2' ('1' when dimensionless)."""
+        return " ".join(b + (str(e) if e != 1 else "") for b, e in zip(BASE_UNITS, self.exponents) if e) or "1"
+
+
+def conversion(source: Unit, target: Unit) -> tuple[float, float]:
+    """(factor, offset) such that the value in `target` is factor * (value in `source`) + offset:
+    exactly (1.0, 0.0) for equal definitions. ValueError when the dimensions differ."""
+    if source.exponents != target.exponents:
+        raise ValueError(f"{source.name!r} ({source.dimension()}) and {target.name!r} ({target.dimension()}) "
+                         "are different quantities")
+    return source.factor / target.factor, (source.offset - target.offset) / target.factor
 
 
 @dataclass
@@ -46,12 +72,17 @@ class LinearTransformation:
 
 @dataclass
 class Connection:
-    """ssd:Connection from an output to an input, with an optional linear transformation."""
+    """ssd:Connection from an output to an input, with an optional linear transformation.
+
+    The master converts the start connector's unit to the end connector's and then applies
+    the transformation; with suppress_unit_conversion it applies the transformation only.
+    """
     start_element: str
     start_connector: str
     end_element: str
     end_connector: str
     transformation: LinearTransformation | None = None
+    suppress_unit_conversion: bool = False
 
 
 @dataclass

@@ -4,9 +4,10 @@
 `LoadedSystem` owns), an unpacked folder holding SystemStructure.ssd, or an .ssd file. It
 reads the subset this product runs: one flat ssd:System of FMU components with typed
 connectors, parameter bindings (SSV files referenced by `source`, inline ssv:ParameterSets,
-component- or system-level, with `prefix`), connections with ssc:LinearTransformation, the
-default experiment and the step size and events of our annotations (writer.py). Anything
-else gives an SspError naming the file, the line and the element.
+component- or system-level, with `prefix`), connections with ssc:LinearTransformation and
+suppressUnitConversion, the unit definitions (ssd:Units, ssv:Units), the default experiment
+and the step size and events of our annotations (writer.py). Anything else gives an SspError
+naming the file, the line and the element.
 
 Step size, first found of: our com.dynplat-fmu.experiment annotation, OMSimulator's
 oms:FixedStepMaster, libcosim's osp:FixedStepAlgorithm, then 1/1500 s. A missing stopTime
@@ -14,6 +15,7 @@ reads as the model's default (System.stop_time).
 """
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 import urllib.parse
@@ -24,8 +26,8 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
-from .model import (BOOLEAN, INTEGER, REAL, STRING, Component, Connection, Connector, Event,
-                    LinearTransformation, Parameter, System)
+from .model import (BASE_UNITS, BOOLEAN, INTEGER, REAL, STRING, Component, Connection, Connector, Event,
+                    LinearTransformation, Parameter, System, Unit)
 from .writer import (DP, EVENTS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, KINDS, OMS,
                      OMS_ANNOTATION, OSP, OSP_ANNOTATION, SSC, SSD, SSD_NAME, SSV, TYPES,
                      SspError, check_system)
@@ -51,6 +53,7 @@ class LoadedSystem:
     ssd_path: Path
     source: Path                    # what was given to read_ssp
     fmus: dict[str, Path] = field(default_factory=dict)   # component name -> FMU file
+    units: dict[str, Unit] = field(default_factory=dict)  # the ssd:Units and ssv:Units definitions
     _tmp: tempfile.TemporaryDirectory | None = field(default=None, repr=False, compare=False)
 
     def fmu_path(self, component: str | Component) -> Path:
@@ -122,7 +125,7 @@ def read_ssp(path, *, fmu_dir=None, require_fmus: bool = True, validate: bool = 
         if tmp is not None:
             tmp.cleanup()
         raise
-    return LoadedSystem(system, root, ssd, source, fmus, tmp)
+    return LoadedSystem(system, root, ssd, source, fmus, parser.units, tmp)
 
 
 def _label(source: Path, ssd: Path, archive: bool) -> str:
@@ -154,6 +157,7 @@ class _Reader:
         self.ssd, self.root, self.label = ssd, root, label
         self.fmu_dir, self.require_fmus = fmu_dir, require_fmus
         self.file = label                          # the file the current element is in
+        self.units: dict[str, Unit] = {}           # every file's unit definitions, by name
 
     # errors
     def error(self, node, message: str) -> SspError:
@@ -209,6 +213,7 @@ class _Reader:
         if len(systems) != 1:
             raise self.error(doc, f"must hold exactly one ssd:System, has {len(systems)}")
         sys_node = systems[0]
+        self.unit_definitions(self.child(doc, SSD, "Units"))
 
         system = System(name=doc.get("name") or self.attr(sys_node, "name", required=True),
                         description=sys_node.get("description") or doc.get("description") or "")
@@ -407,6 +412,7 @@ class _Reader:
         parameters = self.child(node, SSV, "Parameters")
         if parameters is None:
             raise self.error(node, "has no ssv:Parameters")
+        self.unit_definitions(self.child(node, SSV, "Units"))
         out = []
         for p in self.children(parameters, SSV, "Parameter"):
             name = self.attr(p, "name", required=True)
@@ -424,6 +430,29 @@ class _Reader:
                 raise self.error(typed[0], f"value {text!r} is not a valid {type_}") from None
             out.append(Parameter(name, value, type_, typed[0].get("unit") if type_ == REAL else None))
         return out
+
+    # units
+    def unit_definitions(self, units) -> None:
+        """Add the ssc:Unit definitions of an ssd:Units or ssv:Units element to self.units."""
+        for u in (self.children(units, SSC, "Unit") if units is not None else []):
+            name = self.attr(u, "name", required=True)
+            base = self.child(u, SSC, "BaseUnit")
+            if base is None:
+                raise self.error(u, "has no ssc:BaseUnit")
+            exponents = []
+            for b in BASE_UNITS:
+                text = base.get(b, "0")
+                try:
+                    exponents.append(int(text))
+                except ValueError:
+                    raise self.error(base, f"exponent {b}={text!r} is not an integer") from None
+            factor, offset = self.real(base, "factor", 1.0), self.real(base, "offset", 0.0)
+            if not (math.isfinite(factor) and factor != 0 and math.isfinite(offset)):
+                raise self.error(base, f"factor {factor!r} and offset {offset!r} must be finite, the factor non-zero")
+            unit = Unit(name, tuple(exponents), factor, offset)
+            if self.units.setdefault(name, unit) != unit:
+                raise self.error(u, f"unit {name!r} is defined differently elsewhere in this SSP "
+                                    f"({self.units[name]})")
 
     # connections
     def connection(self, node, components: dict[str, Component]) -> Connection:
@@ -455,7 +484,10 @@ class _Reader:
             if _local(t) != "LinearTransformation":
                 raise self.error(t, "is not supported (ssc:LinearTransformation only)")
             transformation = LinearTransformation(self.real(t, "factor", 1.0), self.real(t, "offset", 0.0))
-        return Connection(se, sc, ee, ec, transformation)
+        suppress = node.get("suppressUnitConversion", "false")
+        if suppress not in ("true", "false", "1", "0"):
+            raise self.error(node, f"suppressUnitConversion={suppress!r} is not a boolean")
+        return Connection(se, sc, ee, ec, transformation, suppress in ("true", "1"))
 
     # experiment and annotations
     def annotations(self, node, type_: str):

@@ -1,0 +1,212 @@
+"""`dynplat simulate` on bad input: one line on stderr, exit 2, no traceback (SPEC §5), and an
+earlier result file that survives a failed, interrupted, killed or disk-full run.
+
+Every case runs the real command line in a subprocess on a three-FMU loop (BaseMotion,
+Platform, ControlSum) for at most 0.05 s simulated. The SSP variants are the loop's archive
+with one member rewritten, as a user's editor would leave it.
+"""
+import dataclasses
+import io
+import os
+import re
+import resource
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from dynplat_fmu.scenarios import component
+from dynplat_fmu.ssp.model import Connection
+from dynplat_fmu.ssp.writer import pack_ssp, without_unconnected_inputs
+from test_master import loop_system
+
+OLD = b'"time","old"\n0.0,1.0\n'   # an earlier result that must survive
+
+
+def cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "dynplat_fmu.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=300, **kwargs)
+
+
+def assert_one_line(out, code=2, *fragments):
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == code, out.stderr[-2000:]
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
+    for fragment in fragments:
+        assert re.search(fragment, lines[0]), lines[0]
+
+
+def rewritten(archive: Path, target: Path, member: str, edit) -> Path:
+    """A copy of `archive` with `member` replaced by edit(its bytes)."""
+    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.namelist():
+            data = src.read(item)
+            dst.writestr(item, edit(data) if item == member else data)
+    return target
+
+
+def with_feedthrough(fmu: bytes) -> bytes:
+    """The FMU with its Outputs' dependencies dropped: each output then depends on every
+    input at the same instant (FMI 2.0, ModelStructure), as a direct-feedthrough block does."""
+    source, target = io.BytesIO(fmu), io.BytesIO()
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.namelist():
+            data = src.read(item)
+            if item == "modelDescription.xml":
+                outputs = re.search(rb"<Outputs>.*?</Outputs>", data, re.S)
+                data = data.replace(outputs.group(0), outputs.group(0).replace(b' dependencies=""', b""))
+            dst.writestr(item, data)
+    return target.getvalue()
+
+
+@pytest.fixture(scope="module")
+def archives(built_fmus, tmp_path_factory):
+    """{case: SSP archive}: the loop with the Platform's mass bound in kg, and its variants."""
+    root = tmp_path_factory.mktemp("cli_errors")
+    system = loop_system()
+    system.components[1] = component("Platform", M_P=9.1392)
+    loop = pack_ssp(system, built_fmus["Platform"].parent, root / "loop.ssp")
+    ssv, ssd = "resources/Platform.ssv", "SystemStructure.ssd"
+    # Two ControlSums feeding each other: both have direct feedthrough, both sample at the end.
+    looped = without_unconnected_inputs(dataclasses.replace(
+        system, components=[component("ControlSum"), dataclasses.replace(component("ControlSum"), name="ControlSum2")],
+        connections=[Connection("ControlSum", "V1", "ControlSum2", "C_C1"),
+                     Connection("ControlSum2", "V1", "ControlSum", "C_C1")]))
+    return {
+        "loop": loop,
+        # 9139.2 g with "g" undefined: SSP 1.0 wants every unit defined in the file that uses it
+        "grams": rewritten(loop, root / "grams.ssp", ssv, lambda b: b.replace(
+            b'value="9.1392" unit="kg"', b'value="9139.2" unit="g"')),
+        "furlong": rewritten(loop, root / "furlong.ssp", ssd, lambda b: re.sub(
+            rb'(<ssd:Connector name="y" kind="output">\s*<ssc:Real unit=")m"', rb'\1furlong"', b, count=1)),
+        "m_to_rad": rewritten(loop, root / "m_to_rad.ssp", ssd, lambda b: b.replace(
+            b'startConnector="phi" endElement="Platform"', b'startConnector="y" endElement="Platform"')),
+        "not_a_zip": rewritten(loop, root / "not_a_zip.ssp", "resources/ControlSum.fmu",
+                               lambda b: b"this is not an FMU\n"),
+        "algebraic_loop": rewritten(pack_ssp(looped, built_fmus["Platform"].parent, root / "two_sums.ssp"),
+                                    root / "algebraic.ssp", "resources/ControlSum.fmu", with_feedthrough),
+    }
+
+
+SHORT = ("--stop-time", "0.05", "--no-progress")
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--stop-time", "inf"), "stop time must be a finite number"),
+    (("--stop-time", "1e308"), "more steps .* than this master can count"),
+    (("--stop-time", "-1"), "must be after the start time"),
+    (("--step-size", "0.03", "--stop-time", "0.05"), r"not a whole number of 0\.03 s steps"),
+    (("--step-size", "0.1", "--stop-time", "0.05"), "less than one step of 0.1 s"),
+    (("--step-size", "nan", "--stop-time", "0.05"), "step size must be a finite number"),
+    (("--step-size", "0", "--stop-time", "0.05"), "step size must be positive"),
+    ((*SHORT, "--output-interval", "nan"), "output interval must be a finite number"),
+    ((*SHORT, "--output-interval", "inf"), "output interval must be a finite number"),
+    ((*SHORT, "--output-interval", "0"), "output interval must be positive"),
+    ((*SHORT, "--output-interval", "-0.01"), "output interval must be positive"),
+    ((*SHORT, "--output-interval", "0.0001"), "less than one step"),
+    ((*SHORT, "--output-interval", "0.001"), r"not a whole number of .* steps \(1\.5\)"),
+    ((*SHORT, "--decimation", "0"), "decimation must be a whole number >= 1"),
+    ((*SHORT, "--decimation", "-2"), "decimation must be a whole number >= 1"),
+    ((*SHORT, "--decimation", "two"), "invalid int value"),
+])
+def test_bad_experiments_are_refused(archives, tmp_path, args, message):
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+    assert_one_line(cli("simulate", archives["loop"], "--output-file", result, *args), 2, message)
+    assert result.read_bytes() == OLD and os.listdir(tmp_path) == ["r.csv"]
+
+
+@pytest.mark.parametrize("case, message", [
+    ("grams", r"Platform\.M_P: unit 'g' has no definition"),
+    ("furlong", r"BaseMotion\.y: unit 'furlong' has no definition"),
+    ("m_to_rad", r"BaseMotion\.y -> Platform\.phi: the units 'm' .* and 'rad' .* are different quantities"),
+    ("not_a_zip", r"component ControlSum: .*ControlSum\.fmu is not an FMU \(not a zip archive\)"),
+    ("algebraic_loop", "algebraic loop through the direct-feedthrough instances ControlSum, ControlSum2"),
+])
+def test_bad_systems_are_refused(archives, tmp_path, case, message):
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+    assert_one_line(cli("simulate", archives[case], "--output-file", result, *SHORT), 2, message)
+    assert result.read_bytes() == OLD and os.listdir(tmp_path) == ["r.csv"]
+
+
+def test_output_places_that_cannot_be_written(archives, tmp_path):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "file").write_bytes(OLD)
+    read_only = tmp_path / "read_only"
+    read_only.mkdir()
+    read_only.chmod(0o555)
+    if os.geteuid() == 0:   # root writes through permission bits; sysfs lets nobody create files
+        read_only = Path("/sys")
+    for output, message in ((tmp_path / "folder", "is a folder"), (tmp_path / "file" / "r.csv", "is not a folder"),
+                            (read_only / "r.csv", "Permission denied|Read-only"),
+                            (Path("/dev/full"), "No space left on device")):
+        assert_one_line(cli("simulate", archives["loop"], "--output-file", output, *SHORT), 2,
+                        f"cannot write the result {re.escape(str(output))}: ({message})")
+    assert (tmp_path / "file").read_bytes() == OLD
+
+
+def test_a_full_disk_keeps_the_earlier_result(archives, tmp_path):
+    """The file-size limit (RLIMIT_FSIZE, EFBIG) stands in for a full disk: writes past 1 MB
+    fail, as on a full file system (ENOSPC, /dev/full above). The FMUs' largest file is
+    below the limit, the run's CSV (all outputs, 2 s) above."""
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # fail the write instead of killing the process
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+
+    out = cli("simulate", archives["loop"], "--output-file", result, "--stop-time", "2", "--no-progress",
+              preexec_fn=limit)
+    assert_one_line(out, 2, "cannot write the result .*r.csv: File too large; the rows written before are in "
+                            ".*r.partial.csv")
+    assert result.read_bytes() == OLD
+    rows = (tmp_path / "r.partial.csv").read_text().splitlines()
+    assert rows[0].startswith('"time","BaseMotion.y"') and len(rows) > 100
+
+
+def start_long_run(archive, result):
+    """A run of 20 s simulated, returned once its temporary file beside `result` holds rows."""
+    run = subprocess.Popen([sys.executable, "-m", "dynplat_fmu.cli", "simulate", str(archive), "--output-file",
+                            str(result), "--stop-time", "20", "--no-progress"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and run.poll() is None:
+        temporary = [p for p in result.parent.glob(f".{result.name}.*.tmp") if p.stat().st_size > 65536]
+        if temporary:
+            return run, temporary[0]
+        time.sleep(0.2)
+    run.kill()
+    pytest.fail(f"the run wrote no rows: {run.communicate()[1][-2000:]}")
+
+
+def test_sigint_stops_with_one_line_and_keeps_the_rows(archives, tmp_path):
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+    run, _ = start_long_run(archives["loop"], result)
+    run.send_signal(signal.SIGINT)
+    _, stderr = run.communicate(timeout=120)
+    assert run.returncode == 130, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in stderr, stderr
+    assert re.search(r"interrupted by SIGINT at t = \S+ s; the rows computed before are in .*r\.partial\.csv", lines[0])
+    assert result.read_bytes() == OLD
+    rows = (tmp_path / "r.partial.csv").read_text().splitlines()
+    t_end = float(re.search(r"at t = (\S+) s", lines[0]).group(1))
+    assert float(rows[-1].split(",")[0]) == pytest.approx(t_end, abs=1e-6)  # every step computed is kept
+    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.partial.csv"]
+
+
+def test_sigkill_leaves_the_earlier_result(archives, tmp_path):
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+    run, temporary = start_long_run(archives["loop"], result)
+    run.kill()
+    run.communicate(timeout=60)
+    assert run.returncode == -signal.SIGKILL
+    assert result.read_bytes() == OLD and temporary.exists()
