@@ -104,6 +104,15 @@ maximum π/2, falling zero π, minimum 3π/2), so ω = (phase advanced)/(time) o
 right when an event is missed. Estimates outside [omega_min, omega_max] are discarded.
 Before the first estimate ω = omega_initial.
 
+Step range. The buffers hold a fixed span of input (π/omega_min for the quarter-cycle and
+lag-corrected delays, ten low-pass time constants to restart the filters after a step
+change), so their length grows as 1/h; each is capped at MAX_BUFFER samples. Together with
+the digital filters' conditioning (filters.check_step, also applied to the broadband
+corners) this sets the shortest step: 8.0e-5 s for the quarter-cycle and lag-corrected
+methods at omega_min = 0.3 rad/s, 7.7e-6 s for the broadband, 5.7e-6 s for the others at
+the defaults (`BaseEstimator.smallest_step`). A shorter step is refused with ValueError and
+changes nothing. There is no upper bound: a long step lowers the cut-offs (filters.usable_cutoff).
+
 Pitch uses its own frequency estimate by default (heave and pitch respond through
 different RAOs and may differ in frequency); ``pitch_frequency="heave"`` makes the pitch
 formulas use the heave ω (its own zero crossings still time the half-cycle phase model).
@@ -111,18 +120,22 @@ formulas use the heave ω (its own zero crossings still time the half-cycle phas
 from __future__ import annotations
 
 import cmath
-import copy
 import math
 from operator import mul
 
 fsum_ = sum   # plain (not math.fsum) summation, named once for the hot loops
 
+import numpy as np
 from scipy import signal
 
 from .controller import Enable
-from .filters import SosFilter, check_cutoff, usable_cutoff
+from .filters import SosFilter, check_cutoff, smallest_step, usable_cutoff
 
 _TWO_PI = 2.0 * math.pi
+# Samples per history buffer, the cap on its memory (1 MiB of list) and on the work of a step
+# change (a re-grid of every buffer): it sets the shortest step (module docstring).
+MAX_BUFFER = 2 ** 17
+_EXTREMA_METHODS = ("quarter_cycle", "lag_corrected")
 
 _COMMON_PARAMETERS = {
     "detection_cutoff_hz": 3.0,   # Hz, detection pre-filter cut-off
@@ -164,6 +177,34 @@ def _lowpass_sos(cutoff_hz: float, sample_time: float, what: str) -> tuple:
     cutoff_hz = usable_cutoff(cutoff_hz, sample_time, what)
     sos = signal.butter(2, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / sample_time)
     return tuple(tuple(float(c) / float(row[3]) for c in row) for row in sos)
+
+
+def _warmup_span(p: dict) -> float:
+    """The span of raw input (s) kept to restart the low-passes after a change of the sample
+    time as if they had always run at the new one: ten time constants of the lowest."""
+    lowest_cutoff = min(p["detection_cutoff_hz"], p.get("smoothing_cutoff_hz") or p["detection_cutoff_hz"])
+    return 10.0 / (math.sqrt(0.5) * _TWO_PI * lowest_cutoff)
+
+
+def _step_bounds(method: str, p: dict) -> list[tuple[float, str]]:
+    """(shortest step s, why) for each part of an estimator with parameters p that limits it."""
+    span = _warmup_span(p)
+    bounds = [(span / (MAX_BUFFER - 2), f"the {span:.3g} s of input kept to restart its low-passes must fit "
+                                        f"in {MAX_BUFFER} samples"),
+              (smallest_step(p["detection_cutoff_hz"]), f"its detection pre-filter at {p['detection_cutoff_hz']:g} Hz "
+                                                       "needs 2 pi f h >= 1e-5 for accurate coefficients")]
+    if method in _EXTREMA_METHODS:
+        delay = math.pi / p["omega_min"]
+        bounds.append((delay / (MAX_BUFFER - 2), f"delays up to pi/omega_min = {delay:.3g} s must fit in "
+                                                 f"{MAX_BUFFER} samples"))
+    if p.get("smoothing_cutoff_hz", 0.0) > 0.0:
+        bounds.append((smallest_step(p["smoothing_cutoff_hz"]), f"its smoothing low-pass at "
+                       f"{p['smoothing_cutoff_hz']:g} Hz needs 2 pi f h >= 1e-5 for accurate coefficients"))
+    for name in ("hp_corner", "hp_corner_pitch"):
+        if name in p:
+            bounds.append((smallest_step(p[name] / _TWO_PI), f"{name} = {p[name]:g} rad/s needs corner h >= 1e-5 "
+                                                             "for accurate coefficients"))
+    return bounds
 
 
 def _sos_response(sos: tuple, omega: float, sample_time: float) -> complex:
@@ -217,16 +258,24 @@ class _SampleHistory:
         """The signal delay seconds before the newest sample (read at tap(delay))."""
         return self.read(self.tap(delay))
 
+    def delayed_many(self, delays: np.ndarray) -> np.ndarray:
+        """delayed() of each delay (s), in one numpy pass (the same operations per element)."""
+        samples, size = self._samples, len(self._samples)
+        back = np.array(samples)[(self._newest - np.arange(size)) % size]   # back[j]: j samples back
+        position = np.minimum(delays / self.h, size - 2.0)
+        whole = position.astype(np.int64)
+        newer, older = back[whole], back[whole + 1]
+        return newer + (position - whole) * (older - newer)
+
     def resample(self, sample_time: float, max_delay: float) -> None:
         """Re-grid the stored history onto a new sample time (for a changed step size)."""
-        old = copy.copy(self)   # shares the old list, which is replaced below, not mutated
         span = (len(self._samples) - 2) * self.h
-        self.h = sample_time
         size = int(math.ceil(max_delay / sample_time)) + 2
+        delays = np.arange(size) * sample_time
         # Newest first, then walk back; index 0 of the new ring holds the newest sample.
-        back = [old.delayed(j * sample_time) if j * sample_time <= span else 0.0
-                for j in range(size)]
-        self._samples = [back[0]] + back[:0:-1]
+        back = np.where(delays <= span, self.delayed_many(delays), 0.0)
+        self.h = sample_time
+        self._samples = [float(back[0])] + back[:0:-1].tolist()
         self._newest = 0
 
 
@@ -408,13 +457,10 @@ class _AxisEstimator:
         self._prefilter_sos = _lowpass_sos(self._cutoff, sample_time, "BaseEstimator detection pre-filter")
         self._prefilter = SosFilter(self._prefilter_sos)
         self._a_f_prev = 0.0
-        # The raw input of the last ten low-pass time constants, to restart the low-passes
-        # after a change of the sample time as if they had always run at the new one.
-        lowest_cutoff = min(self._cutoff, parameters.get("smoothing_cutoff_hz") or self._cutoff)
-        self._warmup_span = 10.0 / (math.sqrt(0.5) * _TWO_PI * lowest_cutoff)
+        self._warmup_span = _warmup_span(parameters)
         self._recent = _SampleHistory(sample_time, self._warmup_span)
         self._zeros = _CrossingDetector(parameters["hysteresis"], self._floor)
-        self._uses_extrema = method in ("quarter_cycle", "lag_corrected")
+        self._uses_extrema = method in _EXTREMA_METHODS
         if self._uses_extrema:
             self._extrema = _CrossingDetector(parameters["hysteresis"], self._floor * omega_initial)
         # (time s, unwrapped phase rad, phase mod 2π) of the most recent events
@@ -468,8 +514,8 @@ class _AxisEstimator:
         if smoothing:
             self._smoothing_sos = _lowpass_sos(self._smoothing_cutoff, h, "BaseEstimator smoothing")
             self._smoothing = SosFilter(self._smoothing_sos)
-        for j in range(int(self._warmup_span / h), -1, -1):
-            sample = self._recent.delayed(j * h)
+        delays = np.arange(int(self._warmup_span / h), -1, -1) * h
+        for sample in self._recent.delayed_many(delays).tolist():
             self._a_f_prev = self._prefilter.step(sample)
             if smoothing:
                 self._smoothing.step(sample)
@@ -644,6 +690,8 @@ class BaseEstimator:
                             f"it takes {', '.join(sorted(allowed))}")
         parameters = {**allowed, **method_parameters}
         self._check(sample_time, omega_initial, parameters)
+        self._step_bounds = _step_bounds(method, parameters)
+        self._refuse_short(sample_time)
         self.method = method
         self.h = float(sample_time)
         self._shared_frequency = parameters["pitch_frequency"] == "heave"
@@ -693,6 +741,17 @@ class BaseEstimator:
         check_cutoff("detection_cutoff_hz", p["detection_cutoff_hz"], sample_time)
 
     @property
+    def smallest_step(self) -> float:
+        """The shortest sample time (s) these parameters allow (module docstring, step range)."""
+        return max(h_min for h_min, _ in self._step_bounds)
+
+    def _refuse_short(self, h: float) -> None:
+        h_min, why = max(self._step_bounds)
+        if not h >= h_min:
+            raise ValueError(f"step {h:g} s is below the smallest step the BaseEstimator supports with these "
+                             f"parameters, {h_min:.3g} s: {why}")
+
+    @property
     def omega_pitch(self) -> float:
         """The pitch channel's own frequency estimate (rad/s)."""
         return self._pitch.omega
@@ -721,11 +780,13 @@ class BaseEstimator:
         re-gridded (linear interpolation), the low-passes redesigned and re-run over the
         recent input, the integrator states and the frequency estimates kept, so the
         estimates continue without a jump. A cut-off above the new Nyquist frequency is
-        lowered (filters.usable_cutoff)."""
+        lowered (filters.usable_cutoff). A step below smallest_step raises ValueError and
+        changes nothing."""
         if not h > 0.0:
             raise ValueError(f"sample_time must be > 0 s, got {h}")
         if h == self.h:
             return
+        self._refuse_short(h)
         self._t_base += max(self._k, 0) * self.h
         self._k = min(self._k, 0)
         self.h = float(h)

@@ -10,6 +10,11 @@ A cut-off that a (long) sample time cannot represent is lowered to 0.9 of the Ny
 frequency with a `CutoffLoweredWarning`, not refused: a host that steps at, say, 0.2 s
 (fmpy's SSP runner uses stop time / 100) still runs, with a filter that is only as good as
 its step allows, and the FMI layer logs the warning.
+
+A step too short for a cut-off is refused instead (`check_step`): with 2 pi f_c h small the
+poles crowd z = 1 and the coefficients, of size 1, carry the filter's dynamics only in their
+last bits. The bound 2 pi f_c h >= 1e-5 keeps the DC gain of an order 1-8 Butterworth within
+about 1e-6 of 1 (1e-4 at 1e-6, 1e-3 at 1e-7; at ~1e-10 the design divides by zero).
 """
 from __future__ import annotations
 
@@ -106,6 +111,23 @@ def usable_cutoff(cutoff_hz: float, sample_time: float, what: str = "filter") ->
     return limit
 
 
+MIN_NORMALISED_CUTOFF = 1e-5   # least 2 pi f_c h (module docstring)
+
+
+def smallest_step(cutoff_hz: float) -> float:
+    """The shortest sample time (s) a digital filter with this cut-off (Hz) is designed for."""
+    return MIN_NORMALISED_CUTOFF / (2.0 * math.pi * cutoff_hz)
+
+
+def check_step(sample_time: float, cutoff_hz: float, what: str = "filter") -> None:
+    """Refuse a sample time (s) shorter than smallest_step(cutoff_hz), naming the filter."""
+    h_min = smallest_step(cutoff_hz)
+    if not sample_time >= h_min:
+        raise ValueError(f"step {sample_time:g} s is below the smallest step the {what} (cut-off "
+                         f"{cutoff_hz:g} Hz) supports, {h_min:.3g} s (2 pi f h >= {MIN_NORMALISED_CUTOFF:g} "
+                         "keeps its digital coefficients accurate)")
+
+
 def check_cutoff(name: str, cutoff_hz: float, sample_time: float) -> None:
     """Refuse a cut-off parameter (Hz) that the design step (s) cannot represent: a parameter
     set by the user is an error, only a host's longer step lowers a cut-off (usable_cutoff)."""
@@ -117,9 +139,11 @@ def check_cutoff(name: str, cutoff_hz: float, sample_time: float) -> None:
 def butterworth(order: int, cutoff_hz: float, sample_time: float, kind: str = "lowpass",
                 what: str = "filter") -> SosFilter:
     """Digital Butterworth filter (bilinear, pre-warped) for a sample time in s; the
-    cut-off is lowered below Nyquist with a warning if it must be (usable_cutoff)."""
+    cut-off is lowered below Nyquist with a warning if it must be (usable_cutoff). Raises
+    ValueError for a sample time too short for the cut-off (check_step)."""
     fs = 1.0 / sample_time
     cutoff_hz = usable_cutoff(cutoff_hz, sample_time, what)
+    check_step(sample_time, cutoff_hz, what)
     return SosFilter(signal.butter(order, cutoff_hz, btype=kind, output="sos", fs=fs))
 
 

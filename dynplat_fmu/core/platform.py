@@ -16,7 +16,10 @@ actuator is beyond nominal length +/- stroke and never pulls the platform into t
 Integration: classic RK4 with n_substeps per communication step, more when the step is
 longer than n_substeps * max_substep (the actuators' 1.2 ms time constants make RK4
 unstable beyond about 3 ms, so a host with a long step still gets an accurate plant).
-Voltages are held over
+The work per communication step is capped at MAX_SUBSTEPS RK4 steps (about 4 s of CPU), so
+the step range is 0 < h <= MAX_SUBSTEPS * max_substep (33 s at the default 1/3000 s); a
+longer step is refused with ValueError before anything changes, since a plant run with
+longer substeps would be unstable, not merely inaccurate. Voltages are held over
 the step (the amplifier output of the last command); the base motion inside the step is
 either extrapolated with its own velocity and acceleration (constant base acceleration,
 default, kinematically consistent) or held at the step-start values.
@@ -27,6 +30,14 @@ import math
 
 from .kinematics import SIDES, actuator, actuators, end_accelerations, interior_angles
 from .parameters import PlatformParameters
+
+
+# The most RK4 steps one communication step may take: the bound on work per step.
+MAX_SUBSTEPS = 100_000
+# The range of max_substep, s: from the shortest that still keeps the 1/1500 s step within
+# MAX_SUBSTEPS (with room) to 0.01 s, beyond which RK4 is unstable for any plant whose
+# back-e.m.f. damping rate exceeds 280 1/s (Table 1: 817 1/s, stable to 3.4 ms).
+MAX_SUBSTEP_RANGE = (1e-7, 0.01)
 
 
 class PlantSignals:
@@ -43,18 +54,21 @@ class PlatformModel:
     Args:
         params: plant parameters (validated here).
         x0, theta0, x_dot0, theta_dot0: initial state, m, rad, m/s, rad/s.
-        n_substeps: least number of RK4 steps per communication step.
+        n_substeps: least number of RK4 steps per communication step, 1..MAX_SUBSTEPS.
         hold_base: hold the base motion over the step instead of extrapolating it.
-        max_substep: longest RK4 step, s (default 1/3000: two per 1/1500 s step).
+        max_substep: longest RK4 step, s (default 1/3000: two per 1/1500 s step), within
+            MAX_SUBSTEP_RANGE.
     """
 
     def __init__(self, params: PlatformParameters, x0=0.0, theta0=0.0, x_dot0=0.0, theta_dot0=0.0,
                  n_substeps: int = 2, hold_base: bool = False, max_substep: float = 1.0 / 3000.0):
         params.validate()
-        if n_substeps < 1:
-            raise ValueError(f"parameter n_substeps = {n_substeps} must be >= 1")
-        if not (math.isfinite(max_substep) and max_substep > 0.0):
-            raise ValueError(f"parameter max_substep = {max_substep} must be > 0 s")
+        if not 1 <= n_substeps <= MAX_SUBSTEPS:
+            raise ValueError(f"parameter n_substeps = {n_substeps} must lie in 1..{MAX_SUBSTEPS} "
+                             "(the cap on RK4 steps per communication step)")
+        lo, hi = MAX_SUBSTEP_RANGE
+        if not lo <= max_substep <= hi:
+            raise ValueError(f"parameter max_substep = {max_substep} must lie in [{lo:g}, {hi:g}] s")
         self.p = params
         self.n_substeps = int(n_substeps)
         self.max_substep = float(max_substep)
@@ -150,9 +164,26 @@ class PlatformModel:
         return (y + tau * (y_dot + 0.5 * tau * y_ddot), y_dot + tau * y_ddot, y_ddot,
                 phi + tau * (phi_dot + 0.5 * tau * phi_ddot), phi_dot + tau * phi_ddot, phi_ddot)
 
+    @property
+    def longest_step(self) -> float:
+        """The longest communication step (s) within MAX_SUBSTEPS substeps of max_substep."""
+        return MAX_SUBSTEPS * self.max_substep
+
+    def check_step(self, h) -> None:
+        """Raise ValueError for a communication step h (s) that would need more than
+        MAX_SUBSTEPS RK4 steps; nothing changes."""
+        if not h / self.max_substep <= MAX_SUBSTEPS + 1e-9:
+            raise ValueError(f"step {h:g} s is above the longest step the Platform supports, "
+                             f"{self.longest_step:g} s: it would need {h / self.max_substep:.3g} RK4 steps of at "
+                             f"most max_substep = {self.max_substep:g} s, and one communication step takes at most "
+                             f"{MAX_SUBSTEPS} (a longer substep would make the plant unstable)")
+
     def step(self, h, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0):
-        """Advance the state by h seconds with amplifier voltages V1, V2 held."""
-        n = max(self.n_substeps, math.ceil(h / self.max_substep - 1e-9))
+        """Advance the state by h seconds (check_step) with amplifier voltages V1, V2 held."""
+        ratio = h / self.max_substep
+        if not ratio <= MAX_SUBSTEPS + 1e-9:
+            self.check_step(h)
+        n = max(self.n_substeps, math.ceil(ratio - 1e-9))
         dt = h / n
         accel, load = self._accelerations, self._load(V1, V2, m_L, d_L, F_L, T_L)
         x, th, xd, thd = self.state

@@ -250,17 +250,25 @@ class Instrumentation:
 
         A running filter restarts at steady state on its last output, so the reading does not
         jump. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff).
+        The rig mode's step range is h >= filters.smallest_step of the lowest cut-off (8e-9 s
+        at 200 Hz, where the noise gain's 1e6-sample sum is still exact to ~1e-6), with no
+        upper bound; the ideal mode takes any h > 0. A shorter step raises ValueError and
+        changes nothing.
         """
         if not h > 0.0:
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         if self.mode == MODE_RIG:
             filters, noise_in = list(self._filters), list(self._noise_out)
+            noise_gains = {}   # per cut-off: _noise_gain costs up to 1e6 filter steps at the shortest h
             for k, fc in enumerate(self._cutoff):
                 if fc is None:
                     continue
-                fc = usable_cutoff(fc, h, f"anti-aliasing filter of {CHANNELS[k]}")
-                filters[k] = butterworth(_AA_ORDER, fc, h)
-                noise_in[k] = self._noise_out[k] / _noise_gain(fc, h)
+                what = f"anti-aliasing filter of {CHANNELS[k]}"
+                fc = usable_cutoff(fc, h, what)
+                filters[k] = butterworth(_AA_ORDER, fc, h, what=what)
+                if fc not in noise_gains:
+                    noise_gains[fc] = _noise_gain(fc, h)
+                noise_in[k] = self._noise_out[k] / noise_gains[fc]
                 if self._started:
                     filters[k].reset(self._last[k])
             self._filters, self._noise_in = filters, noise_in

@@ -93,7 +93,7 @@ import numpy as np
 from scipy import signal
 
 from .controller import Enable, HatParameters, InputGuard
-from .filters import SosFilter, butterworth, check_cutoff, usable_cutoff
+from .filters import SosFilter, butterworth, check_cutoff, check_step, usable_cutoff
 
 MODE_DIVISION = 1
 MODE_LITERAL = 2
@@ -107,12 +107,15 @@ _LOAD_SMOOTHING_HZ = 50.0
 
 def _band_filter(highpass_order, highpass_cutoff_hz, bandlimit_order, bandlimit_cutoff_hz, h):
     """H: the high-pass cascaded with the optional band-limiting low-pass, digital (bilinear,
-    pre-warped) for the sample time h (s)."""
+    pre-warped) for the sample time h (s); a step too short for a cut-off is refused
+    (filters.check_step)."""
     fs = 1.0 / h
     highpass_cutoff_hz = usable_cutoff(highpass_cutoff_hz, h, "SystemIdentification high-pass H")
+    check_step(h, highpass_cutoff_hz, "SystemIdentification high-pass H")
     sos = signal.butter(highpass_order, highpass_cutoff_hz, btype="highpass", output="sos", fs=fs)
     if bandlimit_order:
         bandlimit_cutoff_hz = usable_cutoff(bandlimit_cutoff_hz, h, "SystemIdentification band limit")
+        check_step(h, bandlimit_cutoff_hz, "SystemIdentification band limit")
         sos = np.vstack([sos, signal.butter(bandlimit_order, bandlimit_cutoff_hz, btype="lowpass",
                                             output="sos", fs=fs)])
     return SosFilter(sos)
@@ -302,7 +305,10 @@ class SystemIdentification:
         """Redesign every filter for the step h (s). A running H restarts settled on its last
         input (identically on force and acceleration, so H Q = M H X_ddot still holds); the
         estimate low-passes restart settled on their last outputs; the RLS forgetting factor
-        follows h. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff)."""
+        follows h. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff).
+        The step range is h >= filters.smallest_step of the lowest cut-off (3.2e-6 s at the
+        default 0.5 Hz), with no upper bound; a shorter step raises ValueError and changes
+        nothing."""
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         filters = [_band_filter(*self._band, h) for _ in range(4)]

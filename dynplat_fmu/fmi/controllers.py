@@ -6,6 +6,16 @@ to t + h), and the outputs after doStep are the block's response to that sample,
 until the next step. At initialisation the block takes the start inputs as the sample at
 the start time. Outputs therefore change only in doStep: no direct feedthrough is
 declared, and a Jacobi master sees every block one step late.
+
+Step range, per block (each accepts any longer step, lowering a filter cut-off above the new
+Nyquist frequency with a warning): a block with a digital filter refuses a step shorter than
+its filters' conditioning allows, 2 pi f_c h >= 1e-5 (core.filters.check_step): the
+EquilibriumPoint 1.6e-6 s at its default 1 Hz, the DriftCompensation 1.6e-7 s at 10 Hz (none
+without L_E), the SystemIdentification 3.2e-6 s at 0.5 Hz; the BaseEstimator also caps its
+sample buffers (core.estimator, 8.0e-5 s for its default lag-corrected method). The
+Feedforward and the ControlSum take any h > 0. A refused step is an fmi2Error whose message
+gives the smallest step and why, and it changes nothing: the next step of a valid size runs.
+The parameter bounds declared below keep the design step 1/1500 s inside every range.
 """
 from __future__ import annotations
 
@@ -20,6 +30,16 @@ from ..core.feedforward import Feedforward
 from ..core.sysid import SystemIdentification
 from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter
 from .slave import DynplatSlave, changed_step
+
+# Parameter bounds (Hz, rad/s): low enough for any sea (the slowest swell is about 0.25 rad/s,
+# 0.04 Hz) and high enough for the 1/1500 s design step to meet every step bound above.
+_CUTOFF_MIN = 0.01            # digital filter cut-off: 2 pi f h = 4.2e-5 at the design step
+_DETECTION_CUTOFF_MIN = 0.05  # BaseEstimator: its 45 s restart span fills 67 500 of MAX_BUFFER samples
+_OMEGA_MIN = 0.05             # BaseEstimator: pi/omega_min = 63 s fills 94 000 samples
+_CORNER_MIN = 0.05            # broadband corner, rad/s: corner h = 3.3e-5; its start-up decays over ~20 s
+_ANTIALIAS_CUTOFF_MIN = 1.0   # the modelled sensor filter (the Platform's own bound)
+_ORDER_MAX = 8
+_LEAD_STEPS_MAX = 10.0        # constant-acceleration extrapolation holds only for leads short against a period
 
 _HAT = HatParameters()
 _HAT_DOC = {"R_T": ("ohm", "motor terminal resistance"), "K_T": ("N.m/A", "motor torque constant"),
@@ -85,24 +105,26 @@ class BaseEstimatorSlave(ControllerSlave):
         parameter("method", 2, "1", "0 half-cycle, 1 quarter-cycle (eq. 21-22), 2 lag-corrected (eq. 23-24), "
                   "3 leaky integrator, 4 broadband (irregular motion)", type=INTEGER, min=0, max=4),
         parameter("omega_initial", 6.0, "rad/s", "frequency assumed until the first estimate"),
-        parameter("omega_min", 0.3, "rad/s", "lowest accepted frequency estimate"),
+        parameter("omega_min", 0.3, "rad/s", "lowest accepted frequency estimate", min=_OMEGA_MIN),
         parameter("omega_max", 40.0, "rad/s", "highest accepted frequency estimate"),
-        parameter("detection_cutoff_hz", 3.0, "Hz", "cut-off of the low-pass before the zero-crossing detector"),
-        parameter("hysteresis", 0.2, "1", "fraction of the signal envelope that confirms a zero crossing"),
-        parameter("detection_floor", 1e-3, "1", "least detection threshold, in the input's unit"),
+        parameter("detection_cutoff_hz", 3.0, "Hz", "cut-off of the low-pass before the zero-crossing detector",
+                  min=_DETECTION_CUTOFF_MIN),
+        parameter("hysteresis", 0.2, "1", "fraction of the signal envelope that confirms a zero crossing", min=0.0,
+                  max=1.0),
+        parameter("detection_floor", 1e-3, "1", "least detection threshold, in the input's unit", min=0.0),
         parameter("frequency_window", 1, "1", "event intervals averaged per frequency estimate", type=INTEGER,
                   min=1),
         parameter("pitch_own_frequency", True, "1", "pitch uses its own frequency estimate (else the heave one)",
                   type=BOOLEAN),
         parameter("antialias_order", 2, "1", "lag-corrected and broadband: order of the Butterworth anti-aliasing "
-                  "filter whose lag is compensated (0: none)", type=INTEGER, min=0),
+                  "filter whose lag is compensated (0: none)", type=INTEGER, min=0, max=_ORDER_MAX),
         parameter("antialias_cutoff_hz", 200.0, "Hz", "lag-corrected and broadband: its cut-off (the Platform's rig "
-                  "sensors: 200 Hz)"),
+                  "sensors: 200 Hz)", min=_ANTIALIAS_CUTOFF_MIN),
         parameter("phase_lag", 0.0, "rad", "lag-corrected: extra constant phase lag to compensate"),
         parameter("time_delay", 0.0, "s", "lag-corrected and broadband: extra pure delay to compensate (h under "
-                  "Jacobi)"),
+                  "Jacobi)", min=0.0),
         parameter("smoothing_cutoff_hz", 0.0, "Hz", "lag-corrected: 2nd-order low-pass on the input, its phase "
-                  "compensated (0: off)"),
+                  "compensated (0: off)", min=0.0),
         parameter("leak_corner", 1.0, "rad/s", "leaky integrator: the leak of each 1/(s + corner)"),
         parameter("leak_correct", False, "1", "leaky integrator: remove its error analytically at the estimated "
                   "frequency", type=BOOLEAN),
@@ -110,8 +132,9 @@ class BaseEstimatorSlave(ControllerSlave):
                   "stabilised double integrator y* = (1 - R/D) y, R the three lowest terms of D", type=INTEGER,
                   min=3, max=10),
         parameter("broadband_corner", 1.3, "rad/s", "broadband: corner of D(s) in the heave channel (band error "
-                  "~ (corner/omega)^(n-2), accelerometer noise in y* ~ corner^-1.5)"),
-        parameter("broadband_corner_pitch", 1.5, "rad/s", "broadband: corner of D(s) in the pitch channel"),
+                  "~ (corner/omega)^(n-2), accelerometer noise in y* ~ corner^-1.5)", min=_CORNER_MIN),
+        parameter("broadband_corner_pitch", 1.5, "rad/s", "broadband: corner of D(s) in the pitch channel",
+                  min=_CORNER_MIN),
     )
     INPUTS = _ESTIMATOR_INPUTS
     OUTPUTS = with_inputs((output("y_est", "m", "estimated base heave"),
@@ -148,7 +171,7 @@ class FeedforwardSlave(ControllerSlave):
                    "that makes the actuators follow the base so a stationary platform needs no extra force.")
     PARAMETERS = enable_parameters("feedforward") + HAT_PARAMETERS + (
         parameter("lead_steps", 0.5, "1", "the base motion is extrapolated lead_steps communication steps ahead, "
-                  "for the hold of the voltage over the step", min=0.0),
+                  "for the hold of the voltage over the step", min=0.0, max=_LEAD_STEPS_MAX),
     )
     INPUTS = _FEEDFORWARD_INPUTS
     OUTPUTS = with_inputs((
@@ -181,7 +204,7 @@ class EquilibriumPointSlave(ControllerSlave):
         parameter("mode", 1, "1", "1 equilibrium point (eq. 10), 2 active force of ref. [5]", type=INTEGER, min=1,
                   max=2),
         parameter("filter_order", 2, "1", "order of the Butterworth low-pass L", type=INTEGER, min=1, max=8),
-        parameter("cutoff_hz", 1.0, "Hz", "cut-off of the low-pass L"),
+        parameter("cutoff_hz", 1.0, "Hz", "cut-off of the low-pass L", min=_CUTOFF_MIN),
     )
     INPUTS = _EQUILIBRIUM_INPUTS
     OUTPUTS = with_inputs((output("C_E1", "V", "equilibrium-point voltage of actuator 1"),
@@ -235,7 +258,7 @@ class DriftCompensationSlave(ControllerSlave):
         parameter("bandwidth_theta", 2.0, "rad/s", "pitch loop: the designed double pole at -bandwidth", min=0.0),
         parameter("lowpass_order", 2, "1", "order of the Butterworth low-pass L_E (0: none)", type=INTEGER, min=0,
                   max=8),
-        parameter("lowpass_cutoff_hz", 10.0, "Hz", "cut-off of L_E"),
+        parameter("lowpass_cutoff_hz", 10.0, "Hz", "cut-off of L_E", min=_CUTOFF_MIN),
         parameter("E0_mode", 0, "1", "E0: 0 captured at the first step, 1 captured at t_on, 2 given by E0_x, "
                   "E0_theta", type=INTEGER, min=0, max=2),
         parameter("E0_x", 0.0, "m", "given E0 heave (E0_mode 2)"),
@@ -284,13 +307,13 @@ class SystemIdentificationSlave(ControllerSlave):
         parameter("mode", 1, "1", "1 gated division on H(A F), 2 the paper's literal A (H F), 3 recursive least "
                   "squares", type=INTEGER, min=1, max=3),
         parameter("highpass_order", 2, "1", "order of the Butterworth high-pass H", type=INTEGER, min=1, max=8),
-        parameter("highpass_cutoff_hz", 0.5, "Hz", "cut-off of H"),
+        parameter("highpass_cutoff_hz", 0.5, "Hz", "cut-off of H", min=_CUTOFF_MIN),
         parameter("bandlimit_order", 2, "1", "order of H's band-limiting low-pass (0: none)", type=INTEGER, min=0,
                   max=8),
-        parameter("bandlimit_cutoff_hz", 10.0, "Hz", "cut-off of H's band-limiting low-pass"),
+        parameter("bandlimit_cutoff_hz", 10.0, "Hz", "cut-off of H's band-limiting low-pass", min=_CUTOFF_MIN),
         parameter("estimate_order", 4, "1", "order of the Butterworth low-pass on the estimates", type=INTEGER,
                   min=1, max=8),
-        parameter("estimate_cutoff_hz", 0.5, "Hz", "cut-off of the low-pass on the estimates"),
+        parameter("estimate_cutoff_hz", 0.5, "Hz", "cut-off of the low-pass on the estimates", min=_CUTOFF_MIN),
         parameter("gate_x_ddot", 0.05, "m/s2", "least filtered heave acceleration for an update"),
         parameter("gate_force", 0.5, "N", "least filtered generalised force for an update"),
         parameter("gate_theta_ddot", 0.2, "rad/s2", "least filtered pitch acceleration for an update"),

@@ -1,10 +1,16 @@
-"""The `Platform` FMU: plant physics (core.platform) and instrumentation (core.sensors)."""
+"""The `Platform` FMU: plant physics (core.platform) and instrumentation (core.sensors).
+
+Step range: 0 < h <= MAX_SUBSTEPS * max_substep (33 s at the defaults: the cap on RK4 work
+per step, core.platform), and in the rig sensor mode h >= the anti-aliasing filters'
+smallest step (8e-9 s at 200 Hz, core.filters.check_step). A step outside is refused with
+fmi2Error and a message saying which bound, and changes nothing.
+"""
 from __future__ import annotations
 
 from dataclasses import fields
 
 from ..core.parameters import PlatformParameters
-from ..core.platform import PlatformModel
+from ..core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS, PlatformModel
 from ..core.sensors import CHANNELS, COMBINATIONS, Instrumentation, SensorSettings
 from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter
 from .slave import DynplatSlave, changed_step
@@ -29,6 +35,10 @@ _UNITS = {"C_f": ("N.m.s/rad", "viscous friction coefficient of a motor"),
           "stroke": ("m", "allowed stroke about the nominal actuator length; end stops beyond"),
           "k_stop": ("N/m", "end-stop stiffness"),
           "c_stop": ("N.s/m", "end-stop damping")}
+
+# Hz: an anti-aliasing filter of a 1.5 kHz rig sits at hundreds of Hz; the bound keeps the
+# noise-gain sum that each initialisation runs (sensors._noise_gain) short: 7 000 samples at 1 Hz.
+_CUTOFF_MIN = 1.0
 
 _BASE_INPUTS = tuple(input_(*port) for port in BASE_MOTION)
 _MEASURED = {
@@ -86,9 +96,10 @@ class PlatformSlave(DynplatSlave):
         parameter("theta0", 0.0, "rad", "initial platform pitch"),
         parameter("x_dot0", 0.0, "m/s", "initial platform heave velocity"),
         parameter("theta_dot0", 0.0, "rad/s", "initial platform pitch rate"),
-        parameter("n_substeps", 2, "1", "least number of RK4 steps per communication step", type=INTEGER, min=1),
+        parameter("n_substeps", 2, "1", "least number of RK4 steps per communication step", type=INTEGER, min=1,
+                  max=MAX_SUBSTEPS),
         parameter("max_substep", 1.0 / 3000.0, "s", "longest RK4 step (a long communication step gets more "
-                  "substeps)", min=0.0),
+                  "substeps)", min=MAX_SUBSTEP_RANGE[0], max=MAX_SUBSTEP_RANGE[1]),
         parameter("hold_base", False, "1", "hold the base motion over a step instead of extrapolating it "
                   "with its velocity and acceleration", type=BOOLEAN),
         parameter("sensor_mode", 0, "1", "instrumentation: 0 ideal, 1 rig (ADC/DAC, noise, filters, "
@@ -96,9 +107,10 @@ class PlatformSlave(DynplatSlave):
         parameter("seed", 1, "1", "seed of the sensor noise", type=INTEGER),
         parameter("noise_scale", 1.0, "1", "multiplies every sensor noise RMS (0 switches noise off)", min=0.0),
         parameter("antialias_cutoff_accel", SensorSettings.cutoff_accel, "Hz",
-                  "cut-off of the 2nd-order Butterworth anti-aliasing filter on accelerations and forces"),
+                  "cut-off of the 2nd-order Butterworth anti-aliasing filter on accelerations and forces",
+                  min=_CUTOFF_MIN),
         parameter("antialias_cutoff_current", SensorSettings.cutoff_current, "Hz",
-                  "cut-off of the anti-aliasing filter on currents"),
+                  "cut-off of the anti-aliasing filter on currents", min=_CUTOFF_MIN),
         parameter("hysteresis_force", SensorSettings.hysteresis_force, "N", "width of the force-sensor hysteresis",
                   min=0.0),
         parameter("accel_offset_platform", SensorSettings.offset_accel_platform, "m/s2",
@@ -151,6 +163,8 @@ class _PlatformCore:
                 m_L, d_L, F_L, T_L)
 
     def set_sample_time(self, h):
+        """Redesign the sensors for the step h (s), after checking the plant can take it."""
+        self.model.check_step(h)
         self.sensors.set_sample_time(h)
         self.sample_time = h
 
