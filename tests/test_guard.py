@@ -158,9 +158,8 @@ def test_exports_exactly_the_fmi2_api(probe):
 
 
 def test_compile_guard_reports_compiler_failure(tmp_path, monkeypatch):
-    broken = tmp_path / "broken.c"
-    broken.write_text("this is not C;\n")
-    monkeypatch.setattr(guard, "GUARD_SOURCE", broken)
+    (tmp_path / "broken.c").write_text("this is not C;\n")
+    monkeypatch.setattr(guard, "GUARD_SOURCE", tmp_path)
     with pytest.raises(RuntimeError) as info:
         compile_guard(tmp_path / "x.so", "X_pythonfmu.so", "x")
     compiler = Path(find_c_compiler()[0]).name

@@ -231,3 +231,26 @@ def test_cli_run_from_a_temporary_folder_with_odd_characters(built_fmus, tmp_pat
                             env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "out.csv").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------- the fast path
+
+
+def _platform_run(hosts, steps=300):
+    h = hosts("Platform")
+    vr = {v.name: v.valueReference for v in h.model_description.modelVariables}
+    h.initialize()
+    rows = []
+    for k in range(steps):
+        h.fmu.setReal([vr["V1"], vr["V2"]], [0.9, 1.0 + 1e-3 * k])
+        h.fmu.doStep(k * H, H)
+        rows.append(h.get(vr["x"], vr["theta"], vr["F1"]))
+    return rows
+
+
+def test_the_fast_path_switched_off_gives_bit_identical_results(hosts, monkeypatch):
+    """fast_path.c is speed only: without the shared store every call goes to the model."""
+    with_store = _platform_run(hosts)
+    monkeypatch.setenv("DYNPLAT_FMU_GUARD_FAST_PATH", "0")
+    without_store = _platform_run(hosts)
+    assert with_store == without_store

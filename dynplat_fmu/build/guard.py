@@ -24,8 +24,8 @@ import pythonfmu
 
 __all__ = ["FMI2_HEADERS", "GUARD_SOURCE", "PYTHONFMU_BINARY", "compile_guard", "find_c_compiler"]
 
-#: C source of the guard library.
-GUARD_SOURCE: Path = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
+#: Folder of the guard library's C sources (guard.h says what each file does).
+GUARD_SOURCE: Path = Path(__file__).resolve().parent / "guard"
 
 #: pythonfmu's own linux64 library; ship it beside the guard under the inner name.
 PYTHONFMU_BINARY: Path = (
@@ -105,9 +105,10 @@ def compile_guard(output: Path, inner_library_name: str, guid: str) -> Path:
         f'-DGUARD_INNER_LIBRARY="{inner_library_name}"',
         f'-DGUARD_MODEL_GUID="{guid}"',
         f"-I{FMI2_HEADERS}",
+        f"-I{GUARD_SOURCE}",
         "-o",
         str(output),
-        str(GUARD_SOURCE),
+        *sorted(str(path) for path in GUARD_SOURCE.glob("*.c")),
         *_LIBS,
     ]
     try:
