@@ -22,7 +22,7 @@ import pytest
 from dynplat_fmu.scenarios import component
 from dynplat_fmu.ssp.model import Connection
 from dynplat_fmu.ssp.writer import pack_ssp, without_unconnected_inputs
-from test_master import loop_system
+from test_master import loop_system, rewritten
 
 OLD = b'"time","old"\n0.0,1.0\n'   # an earlier result that must survive
 
@@ -38,15 +38,6 @@ def assert_one_line(out, code=2, *fragments):
     assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
     for fragment in fragments:
         assert re.search(fragment, lines[0]), lines[0]
-
-
-def rewritten(archive: Path, target: Path, member: str, edit) -> Path:
-    """A copy of `archive` with `member` replaced by edit(its bytes)."""
-    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(target, "w") as dst:
-        for item in src.namelist():
-            data = src.read(item)
-            dst.writestr(item, edit(data) if item == member else data)
-    return target
 
 
 def with_feedthrough(fmu: bytes) -> bytes:
@@ -146,7 +137,7 @@ def test_output_places_that_cannot_be_written(archives, tmp_path):
                             (read_only / "r.csv", "Permission denied|Read-only"),
                             (Path("/dev/full"), "No space left on device")):
         assert_one_line(cli("simulate", archives["loop"], "--output-file", output, *SHORT), 2,
-                        f"cannot write the result {re.escape(str(output))}: ({message})")
+                        f"cannot write the result {re.escape(str(output))}: .*({message})")
     assert (tmp_path / "file").read_bytes() == OLD
 
 

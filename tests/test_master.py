@@ -4,6 +4,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,15 @@ def loop_system(events=()):
     connections += [Connection("BaseMotion", "y", "ControlSum", "C_C1", LinearTransformation(GAIN, OFFSET)),
                     Connection("ControlSum", "V1", "Platform", "V1")]
     return without_unconnected_inputs(System("loop", "test loop", components, connections, 0.0, 0.2, H, list(events)))
+
+
+def rewritten(archive: Path, target: Path, member: str, edit) -> Path:
+    """A copy of `archive` with `member` replaced by edit(its bytes)."""
+    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.namelist():
+            data = src.read(item)
+            dst.writestr(item, edit(data) if item == member else data)
+    return target
 
 
 @pytest.fixture(scope="module")
@@ -135,3 +145,122 @@ def test_fmpy_hosts_can_log_after_a_master_run(built_fmus, loop_ssp, tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     # fmpy's printer, "[WARNING] <message>" (the master's would add the instance name again)
     assert "[WARNING] BaseEstimator: BaseEstimator detection pre-filter cut-off 3 Hz lowered" in run.stdout
+
+
+# ---- units (SSP 1.0: a unit is defined in the file that uses it; values are converted) ---------------
+def mass_archive(built_fmus, tmp_path, value: str, unit: str, definition: str = "") -> Path:
+    """The loop with the Platform's M_P bound in its SSV as `value` `unit`, `definition` added
+    to the SSV's ssv:Units."""
+    system = loop_system()
+    system.components[1] = component("Platform", M_P=9.1392)
+    base = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "base.ssp")
+    return rewritten(base, tmp_path / f"{unit}.ssp", "resources/Platform.ssv", lambda b: b.replace(
+        b'value="9.1392" unit="kg"', f'value="{value}" unit="{unit}"'.encode()).replace(
+        b"<ssv:Units>", f"<ssv:Units>{definition}".encode()))
+
+
+def test_a_mass_in_grams_is_converted_to_the_fmus_kilograms(built_fmus, tmp_path):
+    """SSP 1.0 BaseUnit: a value v in g is 1e-3 v in kg. 9139.2 g runs as 9.1392 kg, not as
+    9139.2 kg (with the voltages off the platform sinks faster the heavier it is)."""
+    grams = mass_archive(built_fmus, tmp_path, "9139.2", "g", '<ssc:Unit name="g"><ssc:BaseUnit kg="1" '
+                                                              'factor="0.001"/></ssc:Unit>')
+    heavy = mass_archive(built_fmus, tmp_path, "9139.2", "kg")
+    runs = {}
+    for name, archive, mass in (("grams", grams, None), ("kg", heavy, None), ("SI", heavy, 9.1392)):
+        runs[name] = load(simulate(archive, tmp_path / f"{name}.csv", stop_time=0.05, progress=False,
+                                   overrides={"ControlSum.enabled": "false", "BaseMotion.heave_amplitude": 0,
+                                              "BaseMotion.pitch_amplitude": 0,
+                                              **({"Platform.M_P": mass} if mass else {})},
+                                   record=["Platform.x_dot"]))["Platform.x_dot"]
+    np.testing.assert_allclose(runs["grams"], runs["SI"], rtol=1e-12, atol=0)
+    assert runs["kg"][-1] < 10 * runs["SI"][-1] < 0
+
+
+@pytest.mark.parametrize("unit, definition, message", [
+    ("g", "", r"parameter Platform\.M_P: unit 'g' has no definition in the SSP"),
+    ("m", "", r"parameter Platform\.M_P: the units 'm' \(m\) and 'kg' \(kg\) are different quantities"),
+    ("lb", '<ssc:Unit name="lb"><ssc:BaseUnit kg="1" s="1" factor="0.45359237"/></ssc:Unit>',
+     r"the units 'lb' \(kg s\) and 'kg' \(kg\) are different quantities"),
+])
+def test_a_mass_in_an_undefined_or_wrong_unit_is_refused(built_fmus, tmp_path, unit, definition, message):
+    archive = mass_archive(built_fmus, tmp_path, "9.1392", unit, definition)
+    with pytest.raises(UserInputError, match=message):
+        simulate(archive, tmp_path / "r.csv", stop_time=0.05, progress=False)
+    assert not list(tmp_path.glob("r*.csv")) and not list(tmp_path.glob(".r.csv.*"))
+
+
+def test_connections_between_different_quantities(built_fmus, tmp_path):
+    """y (m) into the Platform's phi (rad) is refused; with a LinearTransformation (a gain in
+    rad per m) or suppressUnitConversion it is what the user asked for."""
+    def run(transformation=None, suppress=False):
+        system = loop_system()
+        system.connections = [Connection("BaseMotion", "y", "Platform", "phi", transformation, suppress)
+                              if c.end_connector == "phi" and c.end_element == "Platform" else c
+                              for c in system.connections]
+        archive = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "phi.ssp")
+        if suppress:  # the writer does not write the attribute: set it as another tool would
+            archive = rewritten(archive, tmp_path / "suppressed.ssp", "SystemStructure.ssd", lambda b: b.replace(
+                b'startConnector="y" endElement="Platform" endConnector="phi"',
+                b'startConnector="y" endElement="Platform" endConnector="phi" suppressUnitConversion="true"'))
+        return load(simulate(archive, tmp_path / "r.csv", stop_time=0.02, progress=False,
+                             record=["BaseMotion.y", "Platform.alpha1"]))
+    with pytest.raises(UserInputError, match=r"BaseMotion\.y -> Platform\.phi: the units 'm' \(m\) and 'rad'"):
+        run()
+    assert np.isfinite(run(LinearTransformation(0.5, 0.0))["Platform.alpha1"]).all()
+    assert np.isfinite(run(suppress=True)["Platform.alpha1"]).all()
+
+
+# ---- the result file: replaced only by a complete run -------------------------------------------------
+def test_a_failed_run_leaves_the_earlier_result_and_keeps_its_rows(built_fmus, loop_ssp, tmp_path):
+    result = tmp_path / "r.csv"
+    good = simulate(loop_ssp, result, stop_time=0.02, progress=False).read_bytes()
+    system = loop_system(events=[Event(0.01, "Platform.payload_mass", -1.0)])
+    bad = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "bad.ssp")
+    with pytest.raises(SimulationError) as failure:
+        simulate(bad, result, stop_time=0.02, progress=False)
+    assert result.read_bytes() == good
+    partial = load(failure.value.partial)["time"]
+    assert failure.value.partial.name == "r.partial.csv" and partial[-1] == pytest.approx(0.01, abs=H)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ssp", "r.csv", "r.partial.csv"]
+    # a complete run replaces the file; the same run gives the same bytes
+    assert simulate(loop_ssp, result, stop_time=0.02, progress=False).read_bytes() == good
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"decimation": 0}, "decimation must be a whole number >= 1"),
+    ({"decimation": 1.5}, "decimation must be a whole number >= 1"),
+    ({"stop_time": 0.05, "step_size": 0.03}, r"not a whole number of 0\.03 s steps \(1\.66667\); use 0\.03 or 0\.06"),
+    ({"stop_time": 0.05, "step_size": 0.06}, "less than one step"),
+    ({"stop_time": math.inf}, "finite number"),
+])
+def test_runs_off_the_time_grid_are_refused(loop_ssp, tmp_path, kwargs, message):
+    with pytest.raises(UserInputError, match=message):
+        simulate(loop_ssp, tmp_path / "r.csv", progress=False, **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_whole_number_of_steps_ends_on_the_stop_time(loop_ssp, tmp_path):
+    """0.06 s at 0.03 s: two steps, the last row at the stop time (to the grid's rounding)."""
+    t = load(simulate(loop_ssp, tmp_path / "r.csv", stop_time=0.06, step_size=0.03, progress=False))["time"]
+    assert len(t) == 3 and t[-1] == pytest.approx(0.06, abs=1e-15)
+
+
+# ---- repeated runs in one process --------------------------------------------------------------------
+def test_repeated_runs_load_each_fmu_library_once(loop_ssp, tmp_path):
+    """A pythonfmu library stays mapped after dlclose: the master must not extract (and map)
+    a new copy of each FMU per run. Counted in /proc/self/maps, in a fresh process."""
+    script = textwrap.dedent(f"""
+        import re
+        from dynplat_fmu.master import simulate
+        def libraries():
+            return {{m for m in re.findall(r"\\S+/binaries/linux64/\\S+[.]so", open("/proc/self/maps").read())}}
+        simulate({str(loop_ssp)!r}, {str(tmp_path / "r.csv")!r}, stop_time=0.01, progress=False)
+        first = libraries()
+        for _ in range(3):
+            simulate({str(loop_ssp)!r}, {str(tmp_path / "r.csv")!r}, stop_time=0.01, progress=False)
+        print(len(first), len(libraries()))
+    """)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    first, after = map(int, run.stdout.split())
+    assert first >= 3 and after == first

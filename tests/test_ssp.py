@@ -13,7 +13,7 @@ from lxml import etree
 
 from dynplat_fmu.build.fmu import build_fmu, slave_class
 from dynplat_fmu.ssp.model import (BOOLEAN, Component, Connection, Event, LinearTransformation,
-                                   Parameter, System)
+                                   Parameter, System, Unit, conversion)
 from dynplat_fmu.ssp.reader import (SspError, read_ssp, validate_ssd, validate_ssp,
                                     validate_ssv)
 from dynplat_fmu.ssp.writer import (DP, OMS, OSP, SSC, SSD, check_system, connectors_from_ports,
@@ -451,3 +451,44 @@ def test_libcosim_loads_archive_and_folder(written, tmp_path):
         assert now == 2 * 666666
         assert y_platform == pytest.approx(0.5 * 0.3 * math.sin(6 * 666666e-9) + 1e-3, rel=1e-6)
         assert y_base != y_platform
+
+
+# ---- units -------------------------------------------------------------------------------------
+def test_unit_conversions_follow_the_base_unit_definitions():
+    """SSP 1.0 ssc:BaseUnit: a value v in a unit is factor v + offset in the SI base units."""
+    kg = Unit("kg", (1, 0, 0, 0, 0, 0, 0, 0))
+    gram = Unit("g", (1, 0, 0, 0, 0, 0, 0, 0), factor=1e-3)
+    kelvin, celsius = Unit("K", (0, 0, 0, 0, 1, 0, 0, 0)), Unit("degC", (0, 0, 0, 0, 1, 0, 0, 0), offset=273.15)
+    factor, offset = conversion(gram, kg)
+    assert factor * 9139.2 + offset == pytest.approx(9.1392, rel=1e-15)
+    factor, offset = conversion(celsius, kelvin)
+    assert factor * 20.0 + offset == pytest.approx(293.15, rel=1e-15)
+    factor, offset = conversion(kelvin, celsius)
+    assert factor * 293.15 + offset == pytest.approx(20.0, rel=1e-12)
+    assert conversion(kg, Unit("kg", kg.exponents)) == (1.0, 0.0)   # exactly: results stay bit-identical
+    with pytest.raises(ValueError, match=r"'m' \(m\) and 'rad' \(rad\) are different quantities"):
+        conversion(Unit("m", (0, 1, 0, 0, 0, 0, 0, 0)), Unit("rad", (0, 0, 0, 0, 0, 0, 0, 1)))
+
+
+def test_the_reader_collects_the_ssd_and_ssv_unit_definitions(written, tmp_path):
+    _, _, archive, _ = written
+    with read_ssp(archive) as loaded:
+        assert loaded.units["V"] == Unit("V", (1, 2, -3, -1, 0, 0, 0, 0))       # from the SSD
+        assert loaded.units["kg"] == Unit("kg", (1, 0, 0, 0, 0, 0, 0, 0))       # from Platform.ssv
+    grams = '<ssc:Unit name="kg"><ssc:BaseUnit kg="1" factor="0.001"/></ssc:Unit>'
+    clash = tmp_path / "clash.ssp"
+    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(clash, "w") as dst:
+        for item in src.namelist():
+            data = src.read(item)
+            if item == "resources/Platform.ssv":
+                data = data.replace(b"<ssv:Units>", f"<ssv:Units>{grams}".encode(), 1)
+            dst.writestr(item, data)
+    with pytest.raises(SspError, match=r"Platform\.ssv:\d+: <ssc:Unit name='kg'> unit 'kg' is defined differently"):
+        read_ssp(clash)
+
+
+def test_suppress_unit_conversion_is_read(tmp_path, fmu_dir):
+    text = PLAIN_SSD.replace('endElement="sea" endConnector="y"/>',
+                             'endElement="sea" endConnector="y" suppressUnitConversion="true"/>')
+    assert read_ssp(plain_folder(tmp_path, fmu_dir, text)).system.connections[0].suppress_unit_conversion
+    assert not read_ssp(plain_folder(tmp_path, fmu_dir)).system.connections[0].suppress_unit_conversion

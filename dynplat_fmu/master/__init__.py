@@ -54,7 +54,7 @@ def whole_steps(duration: float, step: float, what: str, start: float | None = N
     if not n <= MAX_STEPS:
         raise UserInputError(f"the {what} {value:g} s is more steps of {step:g} s than this master can count (2^53)")
     k = round(n)
-    if k < 1:
+    if n < 1 - 1e-6:
         raise UserInputError(f"the {what} {value:g} s is less than one step of {step:g} s"
                              + (f" after {origin:g} s" if origin else ""))
     if abs(n - k) > 1e-6 + 1e-14 * n:
