@@ -247,8 +247,10 @@ URI_VARIANTS = {
     "relative path": ("fmu", lambda p: "resources", "free"),
     "file://otherhost/path": ("fmu", lambda p: _file_uri(p, "file://otherhost"), "fail"),
     "http://localhost/path": ("fmu", lambda p: _file_uri(p, "http://localhost"), "fail"),
-    "empty string": ("fmu", lambda p: "", "fail"),
-    "NULL": ("fmu", lambda p: None, "fail"),
+    # The standard names no meaning for these; hosts pass them (Reference-FMUs issue 342) and an
+    # FMU may fall back on its own resources folder.
+    "empty string": ("fmu", lambda p: "", "free"),
+    "NULL": ("fmu", lambda p: None, "free"),
     "no slavemodule.txt": ("noslave", _file_uri, "fail"),
     "missing folder": ("missing", _file_uri, "fail"),
     "bad escape %zz": ("fmu", lambda p: _file_uri(p) + "%zz", "fail"),
@@ -506,8 +508,8 @@ class Session:
         if fn == "SetupExperiment":
             if not _finite(call["start"]):
                 return self._fail("SetupExperiment: startTime not finite", f"startTime = {call['start']}")
-            if call["tolDefined"] and not (_finite(call["tol"]) and call["tol"] > 0):
-                return self._fail("SetupExperiment: tolerance not > 0", f"tolerance = {call['tol']}")
+            if call["tolDefined"] and not call["tol"] >= 0:  # 0 and inf ask for more or less accuracy
+                return self._fail("SetupExperiment: tolerance NaN or < 0", f"tolerance = {call['tol']}")
             if call["stopDefined"] and (math.isnan(call["stop"]) or call["stop"] < call["start"]):
                 return self._fail("SetupExperiment: stopTime < startTime",
                                   f"stopTime = {call['stop']} with startTime = {call['start']}")
@@ -580,14 +582,15 @@ class Session:
         self.last_need = verdict.need
         self.env.emit({"ev": "call", "k": k, "call": call, "need": verdict.need, "code": verdict.code,
                        "state": before})
-        start = len(self.env.messages)
+        start, began = len(self.env.messages), time.perf_counter()
         status, extra = self._execute(call, verdict)
+        seconds = time.perf_counter() - began
         messages = self.env.messages[start:]
         self.n_calls += 1
         self.n_must_fail += verdict.need == "fail"
         self._check(call, verdict, status, messages, extra, before)
         self.env.emit({"ev": "ret", "k": k, "fn": call["fn"], "status": status, "need": verdict.need,
-                       "state": before})
+                       "code": verdict.code, "state": before, "s": seconds})
         return status
 
     def _runnable(self, call) -> bool:
@@ -862,8 +865,18 @@ class Session:
 # ============================================================================ the generator
 
 NORMAL_STEPS = (1 / 1500,) * 6 + (0.01, 0.0123, 1 / 3)
-ODD_STEPS = (0.0, -0.0, -1 / 1500, -1.0, math.nan, math.inf, -math.inf, 5e-324, 1e-300, 1e-12, 1e-9, 1e-6, 1e-3,
-             1.0, 7.3, 1e3, 1e9, 1e300)
+# How often each function is picked for a call with abusive arguments (the rest of the time the
+# happy path or any function at all): the calls with most to check weigh most.
+ABUSE_WEIGHTS = {"DoStep": 4, "SetupExperiment": 1.5, "SetReal": 2, "SetInteger": 1, "SetBoolean": 1,
+                 "SetString": 0.5, "GetReal": 1.5, "GetInteger": 0.5, "GetBoolean": 0.5, "GetString": 0.5,
+                 "DeSerializeFMUstate": 2.5, "SetFMUstate": 1.5, "SerializeFMUstate": 1,
+                 "SerializedFMUstateSize": 0.5, "GetFMUstate": 0.5, "FreeFMUstate": 0.5, "GetStatus": 0.2,
+                 "GetRealStatus": 0.2, "GetIntegerStatus": 0.1, "GetBooleanStatus": 0.2, "GetStringStatus": 0.1,
+                 "SetDebugLogging": 0.3, "GetDirectionalDerivative": 0.2, "SetRealInputDerivatives": 0.2,
+                 "GetRealOutputDerivatives": 0.2, "CancelStep": 0.2, "Terminate": 0.3, "Reset": 0.3,
+                 "EnterInitializationMode": 0.3, "ExitInitializationMode": 0.3, "FreeInstance": 0.2}
+LEGAL_ODD_STEPS = (5e-324, 1e-300, 1e-12, 1e-9, 1e-6, 1e-3, 1.0, 7.3, 1e3, 1e9, 1e300)
+ODD_STEPS = (0.0, -0.0, -1 / 1500, -1.0, math.nan, math.inf, -math.inf) + LEGAL_ODD_STEPS
 ODD_REALS = (math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -0.0)
 ODD_INTEGERS = (0, -1, 2 ** 31 - 1, -2 ** 31, 100_000_000)
 ODD_BOOLEANS = (2, -1, 255)
@@ -890,9 +903,13 @@ class Generator:
         if last and last["fn"] == "Instantiate" and last["slot"] in s.instances and s.last_need == "fail":
             return {"fn": "FreeInstance", "slot": last["slot"]}  # an instance the FMU should have refused
         if self.queue:
-            return self.queue.pop(0)
+            item = self.queue.pop(0)
+            if "later" in item:  # arguments chosen only now, from what the earlier calls made
+                return self.call(item["later"], item["slot"], abusive=True) if item["slot"] in s.instances \
+                    else self.next_call()
+            return item
         if "A" not in s.instances:
-            return self.instantiate("A", odd=rng.random() < 0.35)
+            return self.instantiate("A", odd=rng.random() < 0.5)
         r = rng.random()
         if r < 0.03:
             return {"fn": rng.choice(("GetVersion", "GetTypesPlatform"))}
@@ -910,10 +927,12 @@ class Generator:
             return self.queue.pop(0)
         slot = "B" if "B" in s.instances and rng.random() < 0.2 else "A"
         state = primary(s.instances[slot].oracle.states)
-        if rng.random() < 0.55:
+        r = rng.random()
+        if r < 0.5:
             return self.happy(slot, state)
-        if rng.random() < 0.55:
-            return self.call(rng.choice(INSTANCE_FUNCTIONS), slot, abusive=True)
+        if r < 0.85:
+            fn = rng.choices(list(ABUSE_WEIGHTS), list(ABUSE_WEIGHTS.values()))[0]
+            return self.call(fn, slot, abusive=True)
         return self.call(rng.choice(INSTANCE_FUNCTIONS), slot, abusive=rng.random() < 0.5)
 
     # -- plans ----------------------------------------------------------------------------
@@ -922,7 +941,7 @@ class Generator:
                 "uri": "file:///path", "memory": "calloc", "visible": 0, "logging": 1}
         if odd:
             rng = self.rng
-            dimension = rng.choice(("uri", "uri", "uri", "guid", "name", "type", "memory", "flags"))
+            dimension = rng.choice(("uri",) * 6 + ("guid", "name", "type", "memory", "flags"))
             if dimension == "uri":
                 call["uri"] = rng.choice(list(URI_VARIANTS))
             elif dimension == "guid":
@@ -948,8 +967,8 @@ class Generator:
         options = {
             INSTANTIATED: {"SetupExperiment": 3, "set": 2, "EnterInitializationMode": 3, "GetFMUstate": 0.5},
             INITIALIZATION: {"set": 2, "get": 1, "ExitInitializationMode": 3},
-            STEP_COMPLETE: {"SetReal": 2, "DoStep": 6, "get": 2, "GetFMUstate": 0.7, "serialize": 0.5 if own else 0,
-                            "DeSerializeFMUstate": 0.4 if blobs else 0, "SetFMUstate": 0.5 if own else 0,
+            STEP_COMPLETE: {"SetReal": 2, "DoStep": 6, "get": 2, "GetFMUstate": 1, "serialize": 1 if own else 0,
+                            "DeSerializeFMUstate": 0.6 if blobs else 0, "SetFMUstate": 0.6 if own else 0,
                             "GetRealStatus": 0.3, "GetBooleanStatus": 0.2, "Terminate": 0.3, "Reset": 0.2,
                             "SetDebugLogging": 0.2},
             TERMINATED: {"get": 1, "Reset": 1, "FreeInstance": 0.3, "GetFMUstate": 0.3},
@@ -979,7 +998,7 @@ class Generator:
         rng = self.rng
         start = rng.choice((0.0, 0.0, 0.0, 0.5, -2.0))
         call = {"fn": "SetupExperiment", "slot": slot, "tolDefined": rng.choice((0, 1)), "tol": 1e-6,
-                "start": start, "stopDefined": rng.choice((0, 0, 1)),
+                "start": start, "stopDefined": rng.choice((0, 1)),
                 "stop": start + rng.choice((0.1, 1.0, 1000.0))}
         if abusive:
             what = rng.choice(("start", "tol", "stop", "undefined"))
@@ -1005,7 +1024,7 @@ class Generator:
             return self.setup(slot, abusive)
         if fn == "DoStep":
             t = instance.oracle.t if instance and instance.oracle.t is not None else 0.0
-            h = rng.choice(NORMAL_STEPS)
+            h = rng.choice(NORMAL_STEPS) if rng.random() < 0.85 else rng.choice(LEGAL_ODD_STEPS)
             if abusive:
                 if rng.random() < 0.7:
                     h = rng.choice(ODD_STEPS)
@@ -1036,12 +1055,19 @@ class Generator:
                         call["state"] = rng.choice(own) if own else None
                     if call["state"] is None:
                         return {"fn": "GetFMUstate", "slot": slot, "reuse": None, "bind": self._bind("s")}
-                    self.queue.append(dict(call, size=["exact", 0], bind=self._bind("b")))
+                    self.queue.append({"later": fn, "slot": slot} if abusive
+                                      else dict(call, size=["exact", 0], bind=self._bind("b")))
                     return {"fn": "SerializedFMUstateSize", "slot": slot, "state": call["state"]}
                 kind = rng.choice(("short", "long")) if abusive else "exact"
                 call.update(size=[kind, rng.randint(0, 64)], bind=self._bind("b"))
         elif fn == "DeSerializeFMUstate":
             own, foreign = self._handles(slot, False), self._handles(slot, False, foreign=True)
+            if abusive and not own and slot in s.instances and rng.random() < 0.7:  # first something to corrupt
+                state = self._bind("s")
+                self.queue += [{"fn": "SerializedFMUstateSize", "slot": slot, "state": state},
+                               {"fn": "SerializeFMUstate", "slot": slot, "state": state, "size": ["exact", 0],
+                                "bind": self._bind("b")}, {"later": fn, "slot": slot}]
+                return {"fn": "GetFMUstate", "slot": slot, "reuse": None, "bind": state}
             recipes = [["garbage", rng.choice((0, 1, 7, 64, 1000, 100_000)), rng.randrange(2 ** 32)],
                        ["zeros", rng.choice((0, 8, 512))], ["canary"]]
             if own:
@@ -1154,23 +1180,22 @@ def _replay(env, model, foreign, calls) -> Session:
     return session
 
 
-def shrink(env, model, foreign, calls, k, key, budget=60):
+def shrink(env, model, foreign, calls, k, key, seconds=10.0):
     """Greedy one-at-a-time deletion of the calls before calls[k] while calls[k] still fails
-    with `key`, replayed in this process. Returns (calls, whether the result was replayed, the
-    FMU that returned fmi2Fatal in a replay or None)."""
+    with `key`, replayed in this process for at most `seconds`. Returns (calls, how they were
+    found, the FMU that returned fmi2Fatal in a replay or None)."""
     best = calls[:k + 1]
-    tries = 0
+    end = time.monotonic() + seconds
     for i in range(len(best) - 2, -1, -1):
-        if tries == budget:
-            break
+        if time.monotonic() > end:
+            return best, "partly shrunk", None
         candidate = best[:i] + best[i + 1:]
-        tries += 1
         trial = _replay(env, model, foreign, candidate)
         if trial.fatal:
-            return best, False, trial.fatal
+            return best, "partly shrunk", trial.fatal
         if any((f["kind"], f["code"]) == key and trial.calls[f["k"]] is candidate[-1] for f in trial.failures):
             best = candidate
-    return best, True, None
+    return best, "shrunk (no single call can be left out)", None
 
 
 def worker(job: dict) -> None:
@@ -1181,9 +1206,25 @@ def worker(job: dict) -> None:
 
     env = Environment(job, emit)
     emit({"ev": "ready"})
+    for replay in job.get("replays", ()):  # a recorded sequence, exactly (run_suite's check of a slice)
+        emit({"ev": "seq", "model": replay["model"], "i": replay["i"]})
+        session = Session(env, replay["model"], replay["foreign"])
+        for call in replay["calls"]:
+            session.run(call)
+            if session.fatal:
+                break
+        if not session.fatal:
+            session.close()
+        emit({"ev": "end", "model": replay["model"], "i": replay["i"], "calls": session.n_calls,
+              "must_fail": session.n_must_fail})
+        for failure in session.failures:
+            emit({"ev": "fail", "model": replay["model"], "foreign": replay["foreign"], "i": replay["i"], **failure,
+                  "calls": session.calls[:failure["k"] + 1], "how": "replayed"})
+        if session.fatal:
+            break
     shrunk: set = set()
     dead: set = set()  # §2.1.3: after fmi2Fatal no function of that FMU may be called in this process
-    for task in job["tasks"]:
+    for task in job.get("tasks", ()):
         model, foreign = task["model"], task["foreign"]
         for i in range(task["first"], task["last"]):
             if model in dead:
@@ -1202,12 +1243,14 @@ def worker(job: dict) -> None:
             emit({"ev": "end", "model": model, "i": i, "calls": session.n_calls, "must_fail": session.n_must_fail})
             for failure in session.failures:
                 key = (failure["kind"], failure["code"])
-                calls, verified = session.calls[:failure["k"] + 1], False
-                if job["shrink"] and key not in shrunk and failure["kind"] != "fatal" and not {model, foreign} & dead:
-                    shrunk.add(key)
-                    calls, verified, fatal = shrink(env, model, foreign, session.calls, failure["k"], key)
+                calls, how = session.calls[:failure["k"] + 1], "as played"
+                if job["shrink"] and (model, key) not in shrunk and failure["kind"] != "fatal" and \
+                        not {model, foreign} & dead:
+                    shrunk.add((model, key))
+                    calls, how, fatal = shrink(env, model, foreign, session.calls, failure["k"], key)
                     dead |= {fatal} - {None}
-                emit({"ev": "fail", "model": model, "i": i, **failure, "calls": calls, "shrunk": verified})
+                emit({"ev": "fail", "model": model, "foreign": foreign, "i": i, **failure, "calls": calls,
+                      "how": how})
     emit({"ev": "done"})
 
 
@@ -1232,10 +1275,11 @@ class Failure:
     model: str
     seq: int
     calls: list
-    shrunk: bool = False
+    how: str = "as played"  # how the calls were found
     status: int | None = None
     state: str = ""
     messages: list = field(default_factory=list)
+    foreign: str = ""  # the model of instance F
 
 
 @dataclass
@@ -1247,6 +1291,9 @@ class Report:
     must_fail: int = 0
     functions: Counter = field(default_factory=Counter)
     states: Counter = field(default_factory=Counter)
+    outcomes: Counter = field(default_factory=Counter)  # (requirement, status) -> calls
+    codes: Counter = field(default_factory=Counter)  # (requirement, class) -> calls
+    slowest: list = field(default_factory=list)  # the five slowest calls: (seconds, model, call)
     failures: list = field(default_factory=list)
     harness: list = field(default_factory=list)
 
@@ -1261,13 +1308,19 @@ class Report:
 
     def summary(self) -> str:
         kinds = Counter(f.kind for f in self.failures)
-        other = {k: n for k, n in kinds.items() if k not in ("crash", "hang", "wrong OK")}
-        return (f"FMI abuse suite, seed {self.seed}: {self.sequences} sequences, {self.calls} calls "
-                f"({self.must_fail} that the standard requires to fail), "
-                f"{sum(1 for f in FUNCTIONS if self.functions[f])} of {len(FUNCTIONS)} fmi2 functions, "
-                f"{len(self.states)} states; crashes {kinds['crash']}, hangs {kinds['hang']}, "
-                f"wrong OKs {kinds['wrong OK']}"
-                + "".join(f", {k} {n}" for k, n in sorted(other.items())))
+        other = "".join(f", {k} {n}" for k, n in sorted(kinds.items()) if k not in ("crash", "hang", "wrong OK"))
+        answers = ", ".join(f"{STATUS_NAMES[s] if s is not None else 'void'} {n}"
+                            for (need, s), n in sorted(self.outcomes.items(), key=lambda x: (x[0][1] is None, x[0][1]))
+                            if need == "fail")
+        return (f"FMI abuse suite, seed {self.seed}: {self.sequences} sequences, {self.calls} calls, "
+                f"{sum(1 for f in FUNCTIONS if self.functions[f])} of {len(FUNCTIONS)} fmi2 functions, states "
+                f"{', '.join(s for s in _PREFERENCE if self.states[s])}; {self.must_fail} calls the standard "
+                f"requires to fail, answered {answers or '-'}; crashes {kinds['crash']}, hangs {kinds['hang']}, "
+                f"wrong OKs {kinds['wrong OK']}{other}")
+
+    def slow(self) -> str:
+        return "slowest calls: " + "; ".join(f"{seconds:.2f} s {model} {render(call)}"
+                                            for seconds, model, call in self.slowest)
 
     def details(self, models=None, limit: int = 40) -> str:
         lines = []
@@ -1282,9 +1335,10 @@ class Report:
                                                   if isinstance(first.status, int) and 0 <= first.status < 6 else ""))
             if first.messages:
                 lines.append(f"    last log: {first.messages[-1][:200]!r}")
-            how = "shrunk" if first.shrunk else "as played"
             lines.append(f"    reproduce: DYNPLAT_ABUSE_SEED={self.seed} DYNPLAT_ABUSE_LENGTH={self.length}, "
-                         f"{first.model} sequence {first.seq}, {len(first.calls)} calls ({how}):")
+                         f"{first.model} sequence {first.seq}, {len(first.calls)} calls ({first.how}):")
+            if any(c.get("slot") == "F" for c in first.calls):
+                lines.append(f"      (F is an instance of {first.foreign})")
             lines += [f"      {render(c)}" for c in first.calls[-limit:]]
         return "\n".join(lines)
 
@@ -1333,7 +1387,9 @@ def _run_worker(job: dict, timeout: float, startup: float, report: Report, lock:
             for line in lines:
                 event = json.loads(line)
                 ev = event["ev"]
-                deadline = time.monotonic() + timeout
+                # the first fmi2Instantiate in a process imports the model's Python packages
+                slow = ev == "call" and event["call"]["fn"] == "Instantiate"
+                deadline = time.monotonic() + (startup if slow else timeout)
                 with lock:
                     if ev == "seq":
                         replaying = event.get("replay", False)
@@ -1344,19 +1400,24 @@ def _run_worker(job: dict, timeout: float, startup: float, report: Report, lock:
                         calls.append(event["call"])
                         pending = event
                     elif ev == "ret":
+                        if not replaying and pending and current:
+                            report.slowest = sorted(report.slowest + [(event["s"], current[0], pending["call"])],
+                                                    key=lambda x: -x[0])[:5]
                         pending = None
                         if not replaying:
                             report.functions[event["fn"]] += 1
-                            if event["state"] != "-":
-                                report.states[event["state"].split("/")[0]] += 1
+                            report.outcomes[event["need"], event["status"]] += 1
+                            report.codes[event["need"], event["code"]] += 1
+                            for state in event["state"].split("/"):
+                                report.states[state] += state != "-"
                     elif ev == "end":
                         report.sequences += 1
                         report.calls += event["calls"]
                         report.must_fail += event["must_fail"]
                     elif ev == "fail":
                         report.failures.append(Failure(event["kind"], event["code"], event["text"], event["model"],
-                                                       event["i"], event["calls"], event["shrunk"], event["status"],
-                                                       event["state"], event["messages"]))
+                                                       event["i"], event["calls"], event["how"], event["status"],
+                                                       event["state"], event["messages"], event["foreign"]))
                     elif ev == "defer":
                         deferred.append(event["task"])
                     elif ev == "done":
@@ -1366,7 +1427,8 @@ def _run_worker(job: dict, timeout: float, startup: float, report: Report, lock:
     remaining = deferred
     if abnormal:
         with lock:
-            _record_abnormal(report, abnormal[0], current, pending, calls, abnormal[1])
+            _record_abnormal(report, abnormal[0], current, pending, calls, abnormal[1],
+                             job.get("tasks", []) + job.get("replays", []))
         if current is None:  # died before its first sequence: give up on that FMU
             remaining = job["tasks"][1:] + deferred
         elif not done:
@@ -1376,7 +1438,7 @@ def _run_worker(job: dict, timeout: float, startup: float, report: Report, lock:
     return [t for t in remaining if t["first"] < t["last"]]
 
 
-def _record_abnormal(report, kind, current, pending, calls, detail):
+def _record_abnormal(report, kind, current, pending, calls, detail, job_tasks):
     model, seq = current if current else ("?", -1)
     call = pending["call"] if pending else None
     if call is None:
@@ -1386,12 +1448,15 @@ def _record_abnormal(report, kind, current, pending, calls, detail):
     else:
         code = f"{call['fn']}: {pending['code'] or 'legal call'}"
     text = f"{render(call)} in state {pending['state']}: {detail}" if call else detail
-    report.failures.append(Failure(kind, code, text, model, seq, list(calls), state=pending["state"] if pending else ""))
+    foreign = next((t["foreign"] for t in job_tasks if t["model"] == model), "")
+    report.failures.append(Failure(kind, code, text, model, seq, list(calls), state=pending["state"] if pending else "",
+                                   foreign=foreign))
 
 
 def run_suite(fmu_dirs: dict[str, Path], scratch: Path, seed: int = 9, sequences: int = 9, length: int = 24,
-              timeout: float = 20.0, jobs: int = 2, shrink_failures: bool = True) -> Report:
-    """Play `sequences` seeded sequences of `length` calls on every FMU, in `jobs` workers."""
+              timeout: float = 20.0, jobs: int = 2, shrink_failures: bool = True, checks: int = 4) -> Report:
+    """Play `sequences` seeded sequences of `length` calls on every FMU, in `jobs` workers; then
+    replay the slices of up to `checks` crash, hang and fatal classes in fresh workers."""
     scratch = Path(scratch)
     models = sorted(fmu_dirs)
     folders = prepare_folders(fmu_dirs, scratch)
@@ -1411,7 +1476,46 @@ def run_suite(fmu_dirs: dict[str, Path], scratch: Path, seed: int = 9, sequences
         thread.start()
     for thread in threads:
         thread.join()
+
+    def check(failure: Failure, index: int):
+        """Replace a crash, hang or fatal's sequence by its slice when a fresh worker reproduces it."""
+        calls = slice_calls(failure.calls)
+        if len(calls) == len(failure.calls):
+            return
+        trial = Report(seed, length)
+        replay = {"model": failure.model, "foreign": _foreign(failure.model, models), "i": failure.seq,
+                  "calls": calls}
+        _run_worker(dict(base, replays=[replay]), timeout, max(120.0, timeout), trial, lock,
+                    scratch / f"check{index}.log")
+        if any((f.kind, f.code) == (failure.kind, failure.code) and len(f.calls) == len(calls) for f in trial.failures):
+            failure.calls, failure.how = calls, "the calls on its instances, replayed in a fresh process"
+
+    worst = [min(group, key=lambda f: len(f.calls)) for (kind, _), group in sorted(report.classes().items())
+             if kind in ("crash", "hang", "fatal")][:checks]
+    threads = [threading.Thread(target=lambda k=k: [check(f, k) for f in worst[k::jobs]]) for k in range(jobs)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
     return report
+
+
+def slice_calls(calls: list[dict]) -> list[dict]:
+    """The calls the last one can depend on: those on its instance and on the instances that
+    made the FMU states it uses (a shorter sequence for a crash that cannot be shrunk in place)."""
+    def refs(call):
+        recipe = call.get("bytes")
+        named = {recipe[1]} if recipe and len(recipe) > 1 and isinstance(recipe[1], str) else set()
+        return ({call.get("state"), call.get("reuse")} | named) - {None}
+
+    slots, names = {calls[-1].get("slot")}, refs(calls[-1])
+    while True:
+        kept = [c for c in calls[:-1] if c.get("slot") in slots or c.get("bind") in names] + [calls[-1]]
+        grown_slots = slots | {c.get("slot") for c in kept}
+        grown_names = names.union(*(refs(c) for c in kept))
+        if (grown_slots, grown_names) == (slots, names):
+            return kept
+        slots, names = grown_slots, grown_names
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["worker"]:
