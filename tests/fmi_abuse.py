@@ -799,7 +799,7 @@ class Session:
                 o.states = frozenset(target or s for s in legal)
             elif target:
                 o.states = o.states | {target}
-            if fn == "SetupExperiment" and status in (OK, WARNING):
+            if fn == "SetupExperiment" and legal:  # an illegal one that said OK may have been ignored
                 o.t = call["start"] if _finite(call["start"]) else None
                 o.stop = call["stop"] if call["stopDefined"] and _finite(call["stop"]) else None
             elif fn == "DoStep" and _finite(call["t"] + call["h"]):
