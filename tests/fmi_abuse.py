@@ -71,7 +71,8 @@ CO_SIMULATION, MODEL_EXCHANGE = 1, 0
 DO_STEP_STATUS, PENDING_STATUS, LAST_SUCCESSFUL_TIME, TERMINATED_STATUS = range(4)  # fmi2StatusKind
 
 INSTANTIATED, INITIALIZATION = "instantiated", "initializationMode"
-STEP_COMPLETE, STEP_IN_PROGRESS, STEP_FAILED, STEP_CANCELED = "stepComplete", "stepInProgress", "stepFailed", "stepCanceled"
+STEP_COMPLETE, STEP_IN_PROGRESS = "stepComplete", "stepInProgress"
+STEP_FAILED, STEP_CANCELED = "stepFailed", "stepCanceled"
 TERMINATED, ERROR_STATE = "terminated", "error"
 
 # FMI 2.0.x §4.2.4, table of the co-simulation calling sequence (states of an instance; the
@@ -460,13 +461,12 @@ class Session:
             return Verdict("fail", f"{fn} in {oracle.state_text()}",
                            f"fmi2{fn} in state {oracle.state_text()} (§4.2.4 allows it only in {_allowed_text(fn)})")
         problem = self._argument_problem(call, instance, info, legal)
-        if isinstance(problem, Verdict):
-            return problem
-        return Verdict("free", states=problem if isinstance(problem, frozenset) else legal)
+        return problem if isinstance(problem, Verdict) else Verdict("free", states=problem)
 
     def _judge_instantiate(self, call: dict) -> Verdict:
         info = self.env.infos[self.model if call["slot"] != "F" else self.foreign]
-        needs = {"URI " + call["uri"]: URI_VARIANTS[call["uri"]][2], "GUID " + call["guid"]: GUID_VARIANTS[call["guid"]],
+        needs = {"URI " + call["uri"]: URI_VARIANTS[call["uri"]][2],
+                 "GUID " + call["guid"]: GUID_VARIANTS[call["guid"]],
                  "instance name " + call["name"]: NAME_VARIANTS[call["name"]],
                  f"fmuType {call['type']}": TYPE_VARIANTS[call["type"]]}
         memory = "succeed" if info.flags["canNotUseMemoryManagementFunctions"] else "free"
@@ -527,7 +527,8 @@ class Session:
             return legal
         if fn in ("GetFMUstate", "SetFMUstate", "FreeFMUstate") and not flags["canGetAndSetFMUstate"]:
             return self._fail(f"{fn} without canGetAndSetFMUstate", f"fmi2{fn} but canGetAndSetFMUstate is false")
-        if fn in ("SerializedFMUstateSize", "SerializeFMUstate", "DeSerializeFMUstate") and not flags["canSerializeFMUstate"]:
+        serializing = fn in ("SerializedFMUstateSize", "SerializeFMUstate", "DeSerializeFMUstate")
+        if serializing and not flags["canSerializeFMUstate"]:
             return self._fail(f"{fn} without canSerializeFMUstate", f"fmi2{fn} but canSerializeFMUstate is false")
         if fn in ("SetFMUstate", "SerializedFMUstateSize", "SerializeFMUstate"):
             h = self.handles.get(call["state"]) if call["state"] else None
@@ -605,7 +606,7 @@ class Session:
         recipe = call.get("bytes")
         if recipe and recipe[0] in ("blob", "trunc", "flip", "overlong") and recipe[1] not in self.handles:
             return False
-        if call["fn"] == "SerializeFMUstate" and self.handles[call["state"]].size is None:
+        if call["fn"] == "SerializeFMUstate" and call["state"] and self.handles[call["state"]].size is None:
             return False
         return True
 
@@ -693,7 +694,8 @@ class Session:
             values = _array(ctype, [ctype().value] * len(vrs))
             status = function(c, _array(ctypes.c_uint, vrs), len(vrs), values)
             if kind == "String" and status in (OK, WARNING):
-                [values[i] and values[i][:100] for i in range(len(vrs))]  # reads what the FMU returned
+                for i in range(len(vrs)):
+                    values[i]  # reads the string the FMU returned: a bad pointer crashes here, in this call
             return status, {}
         values = call["values"]
         if kind == "Real":
@@ -730,8 +732,8 @@ class Session:
             status = function(c, buffer, len(data), ctypes.byref(state))
             extra["executed"] = getattr(builtins, CANARY, False)
             if status in (OK, WARNING) and state.value and instance is not None:
-                origin = self.handles.get(call["bytes"][1]) if call["bytes"][0] in ("blob", "flip", "overlong") else None
-                if origin is not None and call["bytes"][0] == "blob":
+                origin = self.handles.get(call["bytes"][1]) if call["bytes"][0] == "blob" else None
+                if origin is not None:
                     h = Handle(instance.model, instance.slot, origin.states, origin.t, origin.stop, ptr=state.value)
                 else:  # whatever the FMU made of these bytes
                     h = Handle(instance.model, instance.slot, _ANY, None, None, ptr=state.value)
@@ -748,13 +750,14 @@ class Session:
                 h.size = size.value
             return status, extra
         # SerializeFMUstate into a buffer followed by a fence that must stay untouched
-        n = {"exact": h.size, "short": call["size"][1], "long": h.size + call["size"][1]}[call["size"][0]]
-        n = min(n, h.size) if call["size"][0] == "short" else n
+        need = h.size if h else 64  # a NULL state: any buffer
+        n = {"exact": need, "short": min(call["size"][1], need - 1), "long": need + call["size"][1]}[call["size"][0]]
+        n = max(n, 0)
         fence = b"\xa5" * 64
         buffer = ctypes.create_string_buffer(b"\x00" * n + fence, n + len(fence))
         status = function(c, ptr, buffer, n)
         extra["overflow"] = buffer.raw[n:n + len(fence)] != fence
-        if status in (OK, WARNING) and call["size"][0] != "short":
+        if status in (OK, WARNING) and call["size"][0] != "short" and h is not None:
             self.handles[call["bind"]] = Handle(h.model, h.slot, h.states, h.t, h.stop, data=buffer.raw[:h.size])
         return status, extra
 
@@ -815,6 +818,7 @@ class Session:
 
     def _check(self, call, verdict, status, messages, extra, before):
         fn = call["fn"]
+        info = self.env.infos[self.foreign if call.get("slot") == "F" else self.model]
         found = []
         if fn == "Instantiate":
             null = extra["null"]
@@ -834,9 +838,9 @@ class Session:
             if status not in range(6):
                 found.append(("bad status", f"{fn} returned {status}", "not an fmi2Status"))
             elif status == FATAL:
-                found.append(("fatal", verdict.code or f"{fn}: legal call",
-                              (verdict.text or "a legal call") + " returned fmi2Fatal: every instance of the FMU is lost"))
-            elif status == PENDING and not (fn == "DoStep" and self.env.infos[self.model].flags["canRunAsynchronuously"]):
+                found.append(("fatal", verdict.code or f"{fn}: legal call", (verdict.text or "a legal call")
+                              + " returned fmi2Fatal: every instance of the FMU is lost"))
+            elif status == PENDING and not (fn == "DoStep" and info.flags["canRunAsynchronuously"]):
                 found.append(("bad status", f"{fn} returned fmi2Pending", "canRunAsynchronuously is false"))
             elif status == DISCARD and fn not in MAY_DISCARD:
                 found.append(("bad status", f"{fn} returned fmi2Discard", "§2.1.3: only fmi2SetXXX, fmi2DoStep "
@@ -1041,25 +1045,27 @@ class Generator:
         elif fn == "GetFMUstate":
             own = [n for n in self._handles(slot, True) if s.handles[n].slot == slot] if slot else []
             call.update(reuse=rng.choice(own) if own and rng.random() < 0.3 else None, bind=self._bind("s"))
-        elif fn in ("SetFMUstate", "FreeFMUstate", "SerializedFMUstateSize", "SerializeFMUstate"):
+        elif fn == "SerializeFMUstate":
+            own = self._handles(slot, True) if slot in s.instances else []
+            sized = [n for n in own if s.handles[n].size is not None]
+            foreign = [n for n in self._handles(slot, True, foreign=True) if s.handles[n].size is not None] \
+                if slot in s.instances else []
+            if abusive and rng.random() < 0.3:
+                call["state"] = rng.choice([None] + foreign)
+            elif sized:
+                call["state"] = rng.choice(sized)
+            elif own:  # its size first
+                self.queue.append({"later": fn, "slot": slot} if abusive else
+                                  {"fn": fn, "slot": slot, "state": own[0], "size": ["exact", 0], "bind": self._bind("b")})
+                return {"fn": "SerializedFMUstateSize", "slot": slot, "state": own[0]}
+            else:
+                return {"fn": "GetFMUstate", "slot": slot, "reuse": None, "bind": self._bind("s")}
+            kind = rng.choice(("short", "long")) if abusive and call["state"] in sized else "exact"
+            call.update(size=[kind, rng.randint(0, 64)], bind=self._bind("b"))
+        elif fn in ("SetFMUstate", "FreeFMUstate", "SerializedFMUstateSize"):
             own = self._handles(slot, True) if slot in s.instances else []
             foreign = self._handles(slot, True, foreign=True) if slot in s.instances and fn != "FreeFMUstate" else []
-            if abusive or not own:
-                pool = [None] + foreign + (own if fn != "SerializeFMUstate" else [])
-                call["state"] = rng.choice(pool)
-            else:
-                call["state"] = rng.choice(own)
-            if fn == "SerializeFMUstate":
-                if call["state"] is None or call["state"] not in s.handles or s.handles[call["state"]].size is None:
-                    if call["state"] is None or call["state"] not in s.handles:
-                        call["state"] = rng.choice(own) if own else None
-                    if call["state"] is None:
-                        return {"fn": "GetFMUstate", "slot": slot, "reuse": None, "bind": self._bind("s")}
-                    self.queue.append({"later": fn, "slot": slot} if abusive
-                                      else dict(call, size=["exact", 0], bind=self._bind("b")))
-                    return {"fn": "SerializedFMUstateSize", "slot": slot, "state": call["state"]}
-                kind = rng.choice(("short", "long")) if abusive else "exact"
-                call.update(size=[kind, rng.randint(0, 64)], bind=self._bind("b"))
+            call["state"] = rng.choice([None] + foreign + own) if abusive or not own else rng.choice(own)
         elif fn == "DeSerializeFMUstate":
             own, foreign = self._handles(slot, False), self._handles(slot, False, foreign=True)
             if abusive and not own and slot in s.instances and rng.random() < 0.7:  # first something to corrupt
@@ -1296,9 +1302,6 @@ class Report:
     slowest: list = field(default_factory=list)  # the five slowest calls: (seconds, model, call)
     failures: list = field(default_factory=list)
     harness: list = field(default_factory=list)
-
-    def count(self, kind: str) -> int:
-        return sum(f.kind == kind for f in self.failures)
 
     def classes(self) -> dict:
         classes: dict = {}
