@@ -51,19 +51,20 @@ FMU_CLASSES = {
 }
 
 
-# pythonfmu 0.7's loader picks the class whose MRO has a class named Fmi2Slave, hence the alias.
-# It also releases one reference to the entry module's namespace per fmi2Instantiate (it
-# DECREFs the borrowed result of PyModule_GetDict); the __init__ below gives it back, and its
-# own reference to the namespace keeps the count above zero in between.
+# pythonfmu 0.7's loader imports the entry module once, then for every fmi2Instantiate executes
+# its source again (module namespace as globals, fresh locals) and takes the class bound in those
+# locals whose MRO has a class named Fmi2Slave (pythonfmu's base). It leaks the list of that
+# class's MRO and the repr of each class in it, so that execution binds the slave class again
+# rather than defining one (a new class per instance stayed alive: 2.7 KB each). The loader
+# also releases one reference to the namespace each time (a DECREF of the borrowed
+# PyModule_GetDict result), which that execution gives back.
 ENTRY_MODULE = '''"""Entry point of the {model} FMU for pythonfmu's loader."""
-from {bundle}.{module} import {cls} as Fmi2Slave
-from {bundle}.fmi.slave import restore_namespace_reference
-
-
-class {model}(Fmi2Slave):
-    def __init__(self, **kwargs):
-        restore_namespace_reference(globals())
-        super().__init__(**kwargs)
+if "{model}" not in globals():  # the import
+    from {bundle}.{module} import {cls} as {model}
+    from {bundle}.fmi.slave import restore_namespace_reference
+else:  # pythonfmu's loader, for an fmi2Instantiate
+    restore_namespace_reference(globals())
+    {model} = {model}
 '''
 
 

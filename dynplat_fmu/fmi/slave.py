@@ -29,6 +29,7 @@ import functools
 import math
 import os
 import struct
+import sys
 import warnings
 from pathlib import Path
 
@@ -68,6 +69,10 @@ class DynplatSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu inserts the resources folder at the front of sys.path on every fmi2Instantiate,
+        # only to import the entry module, which then stays in sys.modules with everything it needs.
+        while self.resources and self.resources in sys.path:
+            sys.path.remove(self.resources)
         cls = type(self)
         self.modelName = cls.MODEL_NAME
         self.description = cls.DESCRIPTION
@@ -453,7 +458,7 @@ def restore_namespace_reference(namespace: dict) -> None:
 
     Its loader DECREFs the borrowed PyModule_GetDict result once per fmi2Instantiate, so
     without this the namespace is freed after a few instances (crash or "module has no
-    attribute"). fmi2Reset re-runs __init__ without that release: one reference leaks there.
+    attribute"). The entry module calls it each time the loader executes it (build/fmu.py).
     """
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
 
