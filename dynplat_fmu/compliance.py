@@ -5,22 +5,39 @@ FAIL with the message; the run goes on). FMUs run in this process through fmpy's
 with a logger that records the messages of each instance (told apart by
 componentEnvironment, like tests/fmi_host.py).
 
-Checks per FMU: `fmpy validate`, units and descriptions, start values, dependencies
-(direct feedthrough observed at one instant == ModelStructure/Outputs, and the outputs
-respond to the inputs after a step), state machine (error paths, reset, FMU state,
-serialization, terminate/free, double free, 10 instances), variable step size, and
-`fmutool -check` when fmu-manipulation-toolbox is installed. Per SSP archive: schema
-validation and loading with all FMUs.
+Checks per FMU: `fmpy validate`, archive (the binary and the resources it reads), units
+and descriptions, unit dimensions (derivatives named x/x_dot/x_ddot against each other, SI
+names against their definitions, the product's FMUs against their port tables), start
+values; then, loading the binary: GUID (the modelDescription's accepted, a wrong one
+refused), start values reported (read back in initialization mode), tunable parameters
+(settable between steps), dependencies (direct feedthrough observed at one instant ==
+ModelStructure/Outputs, and the outputs respond to the inputs, or move on their own within
+ALIVE_TIME), state machine (error paths, reset, FMU state, serialization, terminate/free,
+double free, 10 instances), variable step size, and `fmutool -check` when
+fmu-manipulation-toolbox is installed; the FMU Compliance Checker when given or found
+(find_checker), each error it reports a FAIL of its own. Per SSP archive: schema validation
+and loading with all FMUs.
+
+The checks of each FMU run in a child process (`python -m dynplat_fmu.compliance --child`):
+an FMU that crashes or hangs the process fails the check it was in, and the checks after it
+go on in a new child.
 """
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import json
 import math
+import os
+import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
+import uuid
+import xml.etree.ElementTree as ET
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -51,6 +68,20 @@ BLOCK_RTOL = 2e-2
 SLOW_RESPONSE_TIME = 1.0   # s, for estimators that need an oscillation
 RESPONSE_STEPS = 50   # an input held perturbed this long must move some output
 EXACT_RTOL = 1e-9      # memoryless blocks (ControlSum): the same numbers at every rate
+# An FMU without inputs must move some output within this time before it is called dead:
+# sources that update at a low rate (a vendor's 10 Hz vessel motion) hold their outputs for
+# 0.1 s and more; 2 s leaves room for 1 Hz.
+ALIVE_TIME = 2.0
+START_RTOL = 1e-12     # a start value read back: as written in the XML, to its printed digits
+CHECK_TIMEOUT = 600.0  # s one check may take in the child process before it counts as a hang
+# The FMU Compliance Checker: --checker PATH, else $DYNPLAT_FMU_CHECKER, else the copy in
+# ../shared/importers/ beside the repository (its README). Run over CHECKER_STOP_TIME at the
+# FMU's default step (1/1500 s without one), inputs at their start values.
+CHECKER_ENV = "DYNPLAT_FMU_CHECKER"
+CHECKER_DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "importers" / "bin" / "fmuCheck.linux64"
+CHECKER_STOP_TIME = 1.0
+CHECKER_TIMEOUT = 600.0
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
 @dataclass
@@ -83,12 +114,16 @@ def _install_recorder():
     return _recorder
 
 
+class InstantiationError(RuntimeError):
+    """fmi2Instantiate returned NULL; the message carries what the FMU logged."""
+
+
 class _Instance:
     """One FMU2Slave instance with its own componentEnvironment and recorded messages."""
 
     _next_env = 50000
 
-    def __init__(self, fmu: "_Fmu", name: str):
+    def __init__(self, fmu: "_Fmu", name: str, guid: str | None = None):
         from fmpy.fmi2 import FMU2Slave
 
         from .host_callbacks import callback_functions
@@ -97,9 +132,13 @@ class _Instance:
         self.fmu = fmu
         self.callbacks = callback_functions(_install_recorder().callback, self.env)
         md = fmu.md
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.directory),
+        self.slave = FMU2Slave(guid=md.guid if guid is None else guid, unzipDirectory=str(fmu.directory),
                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.slave.instantiate(callbacks=self.callbacks, loggingOn=False)
+        try:
+            self.slave.instantiate(callbacks=self.callbacks, loggingOn=False)
+        except Exception:
+            logged = "; ".join(self.messages(WARNING)) or "nothing logged"
+            raise InstantiationError(f"fmi2Instantiate returned NULL ({logged})") from None
         self.freed = False
         self.time = 0.0
 
@@ -182,8 +221,8 @@ class _Fmu:
         self.signals = _Signals(self)
         self._instances: list[_Instance] = []
 
-    def instance(self, name: str) -> _Instance:
-        inst = _Instance(self, name)
+    def instance(self, name: str, guid: str | None = None) -> _Instance:
+        inst = _Instance(self, name, guid)
         self._instances.append(inst)
         return inst
 
@@ -292,10 +331,15 @@ def _fmpy_validate(path: Path):
     return not problems, detail
 
 
+def _type_units(fmu: _Fmu) -> dict[str, str | None]:
+    """TypeDefinitions: Real type name -> its unit."""
+    return {t.get("name"): t.find("Real").get("unit") for t in fmu.xml.findall("TypeDefinitions/SimpleType")
+            if t.find("Real") is not None}
+
+
 def _units_descriptions(fmu: _Fmu):
     units = {u.get("name") for u in fmu.xml.findall("UnitDefinitions/Unit")}
-    type_units = {t.get("name"): t.find("Real").get("unit") for t in fmu.xml.findall("TypeDefinitions/SimpleType")
-                  if t.find("Real") is not None}
+    type_units = _type_units(fmu)
     problems, n_real = [], 0
     for sv in fmu.xml.findall("ModelVariables/ScalarVariable"):
         name = sv.get("name")
@@ -313,6 +357,82 @@ def _units_descriptions(fmu: _Fmu):
     if problems:
         return False, f"{len(problems)} problems: " + "; ".join(problems[:6])
     return True, f"{n_real} Real ports/parameters with defined units, every variable described"
+
+
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")   # FMI 2.0 BaseUnit exponents
+
+
+def _unit_definitions(fmu: _Fmu) -> dict[str, tuple[tuple[int, ...], float]]:
+    """UnitDefinitions with a BaseUnit: name -> (exponents in _BASE_UNITS order, factor)."""
+    defs = {}
+    for u in fmu.xml.findall("UnitDefinitions/Unit"):
+        base = u.find("BaseUnit")
+        if base is not None:
+            defs[u.get("name")] = (tuple(int(base.get(k, "0")) for k in _BASE_UNITS), float(base.get("factor", "1")))
+    return defs
+
+
+def _dimension_text(exponents: tuple[int, ...], factor: float = 1.0) -> str:
+    text = ".".join(f"{b}{e if e != 1 else ''}" for b, e in zip(_BASE_UNITS, exponents) if e) or "1"
+    return text if factor == 1.0 else f"{factor:g} {text}"
+
+
+def _product_ports(fmu: _Fmu):
+    """The port table of one of the product's own FMUs (by its dynplat-fmu annotation and model
+    name), or None for any other FMU."""
+    from .build.fmu import FMU_CLASSES, slave_class
+    from .build.model_description import VENDOR_TOOL
+    if fmu.xml.find(f"VendorAnnotations/Tool[@name='{VENDOR_TOOL}']") is None or fmu.md.modelName not in FMU_CLASSES:
+        return None
+    return slave_class(fmu.md.modelName).ports()
+
+
+def _unit_dimensions(fmu: _Fmu):
+    """Declared units against what the behaviour implies: SI unit names defined as what they
+    are, a derivative's unit that of its signal per second (x, x_dot/x_rate, x_ddot), and for
+    the product's FMUs the unit the code computes in (their port tables)."""
+    from .build.model_description import UNITS
+    from .fmi.ports import REAL
+    defs, type_units = _unit_definitions(fmu), _type_units(fmu)
+    problems = []
+    for name, (exponents, factor) in defs.items():
+        if name in UNITS:
+            si = tuple(UNITS[name].get(b, 0) for b in _BASE_UNITS)
+            if (exponents, factor) != (si, 1.0):
+                problems.append(f"unit {name!r} is defined as {_dimension_text(exponents, factor)} in UnitDefinitions, "
+                                f"but {name!r} is the SI unit {_dimension_text(si)}: a host converting units would "
+                                f"scale or label the values wrongly; fix its BaseUnit")
+    units = {}
+    for sv in fmu.xml.findall("ModelVariables/ScalarVariable"):
+        real = sv.find("Real")
+        if real is not None:
+            units[sv.get("name")] = real.get("unit") or type_units.get(real.get("declaredType"))
+    pairs = 0
+    for name, unit in units.items():
+        for suffix, order in (("_dot", 1), ("_rate", 1), ("_ddot", 2)):
+            base = name[: -len(suffix)]
+            if not (name.endswith(suffix) and base in units and unit in defs and units[base] in defs):
+                continue
+            pairs += 1
+            (got, got_factor), (of, of_factor) = defs[unit], defs[units[base]]
+            want = tuple(e - order if b == "s" else e for b, e in zip(_BASE_UNITS, of))
+            if (got, got_factor) != (want, of_factor):
+                problems.append(f"{name} is declared in {unit!r} ({_dimension_text(got, got_factor)}), but as the "
+                                f"time derivative of {base} ({units[base]!r}) it must be in "
+                                f"{_dimension_text(want, of_factor)}: one of the two units is wrong")
+    ports = _product_ports(fmu)
+    if ports is not None:
+        for port in ports:
+            declared = units.get(port.name)
+            if port.type == REAL and port.name in units and declared != port.unit:
+                problems.append(f"{port.name} is declared in {declared!r}, but the {fmu.md.modelName} FMU computes it "
+                                f"in {port.unit!r} ({port.description}): the modelDescription.xml was edited or "
+                                f"belongs to another version; rebuild the FMU (dynplat build)")
+    checked = f"{len(defs)} unit definitions, {pairs} derivative pairs" + (
+        f", {sum(p.type == REAL for p in ports)} Real ports against the {fmu.md.modelName} port table" if ports else "")
+    if problems:
+        return False, f"{len(problems)} problems ({checked}): " + "; ".join(problems[:6])
+    return True, f"{checked}: consistent"
 
 
 def _effective_initial(causality, variability, initial):
@@ -356,6 +476,157 @@ def _start_values(fmu: _Fmu):
     if problems:
         return False, f"{len(problems)} problems: " + "; ".join(problems[:6])
     return True, f"{required} variables need a start value, all have a valid one"
+
+
+def _archive(fmu: _Fmu):
+    """The binary a linux64 host loads, and the resources a pythonfmu binary reads."""
+    ident = fmu.md.coSimulation.modelIdentifier
+    binaries = fmu.directory / "binaries" / "linux64"
+    binary = binaries / f"{ident}.so"
+    if not binary.is_file():
+        return False, (f"binaries/linux64/{ident}.so is missing: no Linux 64-bit binary named after the "
+                       f"modelIdentifier, so no host on this platform can load the FMU")
+    # pythonfmu's binary finds the model's Python module through resources/slavemodule.txt.
+    readers = sorted(p.name for p in binaries.glob("*.so") if b"slavemodule.txt" in p.read_bytes())
+    if not readers:
+        return True, f"binaries/linux64/{ident}.so present"
+    slave = fmu.directory / "resources" / "slavemodule.txt"
+    if not slave.is_file():
+        return False, (f"resources/slavemodule.txt is missing, but {readers[0]} (pythonfmu) reads it to find the "
+                       f"model's Python module: no host can instantiate this FMU; rebuild it (dynplat build) or "
+                       f"put the module's name in resources/slavemodule.txt")
+    module = slave.read_text(errors="replace").strip()
+    resources = fmu.directory / "resources"
+    if not module or not ((resources / f"{module}.py").is_file() or (resources / module / "__init__.py").is_file()):
+        return False, (f"resources/slavemodule.txt names the Python module {module!r}, which is not in resources/: "
+                       f"no host can instantiate this FMU; rebuild it (dynplat build)")
+    return True, f"binaries/linux64/{ident}.so present; resources/slavemodule.txt names {module}, which is there"
+
+
+def _guid(fmu: _Fmu):
+    """FMI 2.0 passes the modelDescription's guid to fmi2Instantiate so that the FMU can tell
+    whether the XML belongs to its binary."""
+    try:
+        fmu.instance("guid_own").free()
+    except InstantiationError as e:
+        if "guid" in str(e).lower():
+            return False, (f"GUID in modelDescription.xml does not match the binary: fmi2Instantiate refuses "
+                           f"{fmu.md.guid!r} ({e}); the XML and the binary come from different builds, so no host "
+                           f"can use the FMU: rebuild it or restore its modelDescription.xml")
+        return False, f"fmi2Instantiate with the modelDescription's GUID failed: {e}"
+    wrong = str(uuid.uuid5(uuid.NAMESPACE_URL, f"dynplat validate: not {fmu.md.guid}"))
+    try:
+        fmu.instance("guid_wrong", guid=wrong).free()
+    except InstantiationError:
+        return True, "the modelDescription's GUID is accepted, a wrong GUID refused by fmi2Instantiate"
+    if fmu.guarded:
+        return False, (f"fmi2Instantiate accepts the wrong GUID {wrong!r}: a modelDescription.xml from another "
+                       f"build would go unnoticed; rebuild the FMU with this version of dynplat-fmu")
+    return True, ("the modelDescription's GUID is accepted; a wrong GUID is accepted too (this FMU does not check "
+                  "it, so a mismatched modelDescription.xml would go unnoticed)")
+
+
+def _getter(inst: _Instance, typ: str):
+    s = inst.slave
+    return {"Real": s.getReal, "Integer": s.getInteger, "Enumeration": s.getInteger,
+            "Boolean": s.getBoolean, "String": s.getString}[typ]
+
+
+def _setter_name(typ: str) -> str:
+    return {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
+            "Boolean": "setBoolean", "String": "setString"}[typ]
+
+
+def _same_start(typ: str, start: str, value) -> bool:
+    if typ == "Real":
+        x = float(start)
+        return (math.isnan(x) and math.isnan(value)) or math.isclose(x, value, rel_tol=START_RTOL, abs_tol=0.0)
+    if typ in ("Integer", "Enumeration"):
+        return int(start) == value
+    if typ == "Boolean":
+        return (start.strip().lower() in ("true", "1")) == bool(value)
+    return start == (value.decode(errors="replace") if isinstance(value, bytes) else value)
+
+
+def _start_values_reported(fmu: _Fmu):
+    """Each start value a host may show or rely on (initial exact: parameters, constants,
+    exact outputs; and the inputs) is what the FMU holds in initialization mode."""
+    inst = fmu.instance("starts")
+    try:
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.slave.enterInitializationMode()
+        checked, wrong = 0, []
+        for sv in fmu.xml.findall("ModelVariables/ScalarVariable"):
+            name, causality = sv.get("name"), sv.get("causality", "local")
+            typ = next((c for c in sv if isinstance(c.tag, str)), None)
+            if typ is None or typ.get("start") is None:
+                continue
+            initial = _effective_initial(causality, sv.get("variability", "continuous"), sv.get("initial"))
+            if causality != "input" and initial != "exact":
+                continue   # approx: only a guess for the FMU's own iteration
+            value = _getter(inst, typ.tag)([int(sv.get("valueReference"))])[0]
+            checked += 1
+            if not _same_start(typ.tag, typ.get("start"), value):
+                wrong.append(f"{name}: modelDescription.xml gives start {typ.get('start')}, the FMU holds {value!r}")
+    finally:
+        inst.free()
+    if wrong:
+        return False, (f"{len(wrong)} of {checked} start values are not what the FMU holds in initialization mode, "
+                       f"so a host shows (and may set) other values than the model uses: " + "; ".join(wrong[:6])
+                       + "; correct the start attributes or rebuild the FMU")
+    return True, f"{checked} start values (parameters, constants, exact outputs, inputs) read back as declared"
+
+
+def _changed(fmu: _Fmu, v):
+    """A value of v different from its start and inside [min, max], or None (String)."""
+    if v.type == "Boolean":
+        return not (str(v.start).strip().lower() in ("true", "1"))
+    if v.type in ("Integer", "Enumeration"):
+        value = int(v.start or 0) + 1
+        return value if v.max is None or value <= int(v.max) else value - 2
+    if v.type != "Real":
+        return None
+    start = fmu.start_value(v)
+    value = start + (0.01 * abs(start) if start else _scale(fmu, v))
+    if v.max is not None and value > float(v.max):
+        value = start - (value - start)
+    return value
+
+
+def _tunable_parameters(fmu: _Fmu):
+    """A tunable parameter can be set between steps (FMI 2.0: variability "tunable") and then
+    reads back as set; each in a fresh instance after one step."""
+    h = 1 / 1500
+    tunable = [v for v in fmu.md.modelVariables if v.causality == "parameter" and v.variability == "tunable"]
+    if not tunable:
+        fixed = sum(v.causality == "parameter" for v in fmu.md.modelVariables)
+        return True, f"no tunable parameters declared ({fixed} fixed)"
+    wrong, checked = [], 0
+    for v in tunable:
+        value = _changed(fmu, v)
+        if value is None:
+            continue
+        checked += 1
+        inst = fmu.instance(f"tune_{v.name}")
+        try:
+            inst.initialize()
+            inst.step(h)
+            st = inst.status(_setter_name(v.type), [v.valueReference], [value])
+            if st > WARNING:
+                said = "; ".join(inst.messages(WARNING)) or "nothing logged"
+                wrong.append(f"{v.name} is declared tunable, but fmi2Set{v.type} between steps returns "
+                             f"{STATUS_NAMES[st]} ({said})")
+                continue
+            got = _getter(inst, v.type)([v.valueReference])[0]
+            if got != value:
+                wrong.append(f"{v.name} is declared tunable and fmi2Set{v.type}({value!r}) between steps returns "
+                             f"{STATUS_NAMES[st]}, but the FMU then holds {got!r}: the change is ignored")
+        finally:
+            inst.free()
+    if wrong:
+        return False, (f"{len(wrong)} of {checked} tunable parameters cannot be tuned: " + "; ".join(wrong[:6])
+                       + "; declare them variability=\"fixed\" or let the FMU take the change between steps")
+    return True, f"{checked} tunable parameters set between steps and read back"
 
 
 def _declared_dependencies(fmu: _Fmu) -> dict[str, set[str]]:
@@ -491,18 +762,23 @@ def _dependencies(fmu: _Fmu):
                           f"(first after {min(responds.values())} step(s))"
                           + (f"; no effect at this operating point: {', '.join(dead)}" if dead else ""))
     else:
-        # No inputs: the FMU must at least move on its own.
-        first = _warm_up(fmu, "deps_alive", steps=1, h=h)
-        a = first.real_outputs()
-        for _ in range(20):
-            first.step(h)
-        b = first.real_outputs()
-        first.free()
-        if _same(a, b):
+        # No inputs: the FMU must move on its own, at whatever rate it updates its outputs.
+        alive = _warm_up(fmu, "deps_alive", steps=1, h=h)
+        try:
+            a, moved = alive.real_outputs(), None
+            for k in range(2, round(ALIVE_TIME / h) + 1):
+                alive.step(h)
+                if not _same(a, alive.real_outputs()):
+                    moved = k * h
+                    break
+        finally:
+            alive.free()
+        if moved is None:
             passed = False
-            detail.append("no inputs, and the outputs do not change over 20 steps (dead FMU?)")
+            detail.append(f"no inputs, and no Real output changes within {ALIVE_TIME:g} s of simulated time "
+                          f"(steps of {h:.6g} s): a source whose outputs never move is broken (dead FMU?)")
         else:
-            detail.append("no Real inputs; outputs evolve over 20 steps")
+            detail.append(f"no Real inputs; outputs move on their own (first change after {moved:.4g} s)")
     return passed, "; ".join(detail)
 
 
@@ -842,25 +1118,193 @@ def _fmutool(path: Path):
     return True, f"{version}: compliant with FMI-2.0, no semantic error"
 
 
-def _fmu_checks(path: Path, workdir: Path) -> list[CheckResult]:
-    target = path.name
-    results = [_check(target, "fmpy validate", lambda: _fmpy_validate(path))]
+def find_checker() -> Path | None:
+    """The FMU Compliance Checker: $DYNPLAT_FMU_CHECKER when set, else
+    ../shared/importers/bin/fmuCheck.linux64 beside the repository when it is there."""
+    configured = os.environ.get(CHECKER_ENV)
+    if configured:
+        return Path(configured)
+    return CHECKER_DEFAULT if CHECKER_DEFAULT.is_file() else None
+
+
+_CHECKER_LINE = re.compile(r"^\[(FATAL|ERROR|WARNING)\]\[([^\]]*)\]\s*(.*)$", re.M)
+
+
+def _compliance_checker(path: Path, checker: Path, workdir: Path) -> list[CheckResult]:
+    """One summary result, then each error (or fatal) line of the checker's log as a FAIL
+    of its own. Warnings are listed in the summary; they do not fail it."""
+    from fmpy import read_model_description
+
+    from .cli import python_environment
+    target, name = path.name, "FMU Compliance Checker"
+    if not checker.is_file():
+        return [CheckResult(target, name, False, f"{checker}: no such file (give --checker PATH or set {CHECKER_ENV})")]
     try:
-        fmu = _Fmu(path, workdir)
-    except Exception as e:
-        msg = f"cannot read/extract the FMU: {type(e).__name__}: {e}"
-        return results + [CheckResult(target, name, False, msg) for name in
-                          ("units and descriptions", "start values", "dependencies", "state machine", "variable step")]
+        experiment = read_model_description(str(path), validate=False).defaultExperiment
+        h = float(experiment.stepSize) if experiment and experiment.stepSize else 1 / 1500
+    except Exception:
+        h = 1 / 1500
+    run = workdir / "checker"
+    run.mkdir(parents=True, exist_ok=True)
+    log = run / "check.log"
+    command = [str(checker), "-k", "cs", "-h", repr(h), "-s", repr(CHECKER_STOP_TIME), "-l", "3",
+               "-o", str(run / "out.csv"), "-e", str(log), "-t", str(run), str(path)]
+    head = f"{checker.name} -k cs -h {h:.6g} -s {CHECKER_STOP_TIME:g} (inputs at their start values)"
     try:
-        results.append(_check(target, "units and descriptions", lambda: _units_descriptions(fmu)))
-        results.append(_check(target, "start values", lambda: _start_values(fmu)))
-        results.append(_check(target, "dependencies", lambda: _dependencies(fmu)))
-        results.append(_check(target, "state machine", lambda: _state_machine(fmu)))
-        results.append(_check(target, "variable step", lambda: _variable_step(fmu)))
-    finally:
-        fmu.free_all()
-    results.append(_check(target, "fmutool -check", lambda: _fmutool(path)))
+        proc = subprocess.run(command, env={**os.environ, **python_environment()}, capture_output=True, text=True,
+                              timeout=CHECKER_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        return [CheckResult(target, name, False, f"{head}: no result within {CHECKER_TIMEOUT:g} s (killed): the FMU "
+                                                 f"hangs in a C host")]
+    text = log.read_text(errors="replace") if log.is_file() else proc.stderr
+    lines = _CHECKER_LINE.findall(text)
+    errors = [f"[{where}] {message}" for level, where, message in lines if level in ("FATAL", "ERROR")]
+    warnings = [f"[{where}] {message}" for level, where, message in lines if level == "WARNING"]
+    summary = re.search(r"Checker reported:\s*(\d+) Warning\(s\)\s*(\d+) Error\(s\)", text)
+    problems = []
+    if proc.returncode < 0:
+        problems.append(f"the checker's process was killed by {_exit_text(proc.returncode)} running the FMU: "
+                        f"a C host loading it crashes the same way")
+    elif proc.returncode:
+        problems.append(f"exit code {proc.returncode}")
+    if summary is None:
+        problems.append("no summary in its log: " + (text.strip().splitlines() or ["(empty)"])[-1][:300])
+    elif int(summary.group(2)) and not errors:
+        problems.append(f"{summary.group(2)} error(s) counted")
+    detail = (f"{head}: {len(errors)} error(s), {len(warnings)} warning(s)"
+              + (f" ({'; '.join(warnings[:3])})" if warnings else "") + (f"; {'; '.join(problems)}" if problems else ""))
+    results = [CheckResult(target, name, not (errors or problems), detail)]
+    results += [CheckResult(target, f"{name} error {i}", False, message) for i, message in enumerate(errors, 1)]
     return results
+
+
+def _exit_text(code: int) -> str:
+    if code < 0:
+        try:
+            return f"signal {-code} ({signal.Signals(-code).name})"
+        except ValueError:
+            return f"signal {-code}"
+    return f"exit code {code}"
+
+
+# The checks of one FMU, in order. Those that load the binary are not run when the archive
+# check or the GUID shows that it cannot be instantiated (each would fail the same way).
+_XML_CHECKS = {"archive": _archive, "units and descriptions": _units_descriptions,
+               "unit dimensions": _unit_dimensions, "start values": _start_values}
+_LOADING_CHECKS = {"GUID": _guid, "start values reported": _start_values_reported,
+                   "tunable parameters": _tunable_parameters, "dependencies": _dependencies,
+                   "state machine": _state_machine, "variable step": _variable_step}
+FMU_CHECKS = ("fmpy validate", *_XML_CHECKS, *_LOADING_CHECKS, "fmutool -check")
+
+
+def _run_fmu_checks(path: Path, workdir: Path, names, emit) -> None:
+    """The named checks of one FMU in FMU_CHECKS order: emit(name) before each, emit(result) after."""
+    target, fmu, unreadable, unloadable = path.name, None, None, None
+    try:
+        for name in (n for n in FMU_CHECKS if n in names):
+            emit(name)
+            if name == "fmpy validate":
+                result = _check(target, name, lambda: _fmpy_validate(path))
+            elif name == "fmutool -check":
+                result = _check(target, name, lambda: _fmutool(path))
+            else:
+                if fmu is None and unreadable is None:
+                    try:
+                        fmu = _Fmu(path, workdir)
+                    except Exception as e:
+                        unreadable = f"cannot read/extract the FMU: {type(e).__name__}: {e}"
+                if unreadable or (unloadable and name in _LOADING_CHECKS):
+                    result = CheckResult(target, name, False, unreadable or unloadable)
+                else:
+                    result = _check(target, name, lambda: {**_XML_CHECKS, **_LOADING_CHECKS}[name](fmu))
+                    if not result.passed and name == "archive":
+                        unloadable = "not run: the FMU cannot be instantiated (see the archive check)"
+                    elif not result.passed and name == "GUID" and result.detail.startswith("GUID in modelDescription"):
+                        unloadable = "not run: fmi2Instantiate refuses the modelDescription's GUID (see the GUID check)"
+            emit(result)
+    finally:
+        if fmu is not None:
+            fmu.free_all()
+
+
+def _read_events(path: Path) -> tuple[list[CheckResult], str | None]:
+    """The child's results so far and the check it began last."""
+    results, begun = [], None
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                event = json.loads(line)
+            except ValueError:
+                continue   # a line cut short by the crash
+            if "begin" in event:
+                begun = event["begin"]
+            else:
+                results.append(CheckResult(**event["result"]))
+    return results, begun
+
+
+def _fmu_checks(path: Path, workdir: Path, isolate: bool = True, checks=FMU_CHECKS) -> list[CheckResult]:
+    """The checks (names in FMU_CHECKS) of one FMU; with isolate, in child processes (see the
+    module's docstring)."""
+    results: list[CheckResult] = []
+    if not isolate:
+        _run_fmu_checks(path, workdir, checks, lambda e: results.append(e) if isinstance(e, CheckResult) else None)
+        return results
+    remaining, attempt = [n for n in FMU_CHECKS if n in checks], 0
+    while remaining:
+        attempt += 1
+        run = workdir / f"child{attempt}"
+        run.mkdir(parents=True)
+        events = run / "events.jsonl"
+        with open(run / "stderr.txt", "w") as stderr:
+            proc = subprocess.Popen([sys.executable, "-m", __name__, "--child", str(path.resolve()), str(run),
+                                     str(events), *remaining], stdout=subprocess.DEVNULL, stderr=stderr)
+            code, hung, current, since = None, False, None, time.monotonic()
+            while code is None:
+                try:
+                    code = proc.wait(timeout=0.5)
+                except subprocess.TimeoutExpired:
+                    begun = _read_events(events)[1]
+                    if begun != current:
+                        current, since = begun, time.monotonic()
+                    elif time.monotonic() - since > CHECK_TIMEOUT:
+                        proc.kill()
+                        code, hung = proc.wait(), True
+        done, begun = _read_events(events)
+        results += done
+        finished = {r.check for r in done}
+        remaining = [n for n in remaining if n not in finished]
+        if code == 0:
+            break
+        culprit = begun if begun in remaining else (remaining[0] if remaining and not done else None)
+        if culprit is None:
+            results.append(CheckResult(path.name, "process exit", False,
+                                       f"the checking process ended with {_exit_text(code)} after its checks had "
+                                       f"finished: the FMU crashes a host when the process exits"))
+        elif hung:
+            results.append(CheckResult(path.name, culprit, False,
+                                       f"no result within {CHECK_TIMEOUT:g} s: the FMU hangs the host in this check "
+                                       f"(the process was killed; the checks after it ran in a new one)"))
+        else:
+            results.append(CheckResult(path.name, culprit, False,
+                                       f"the FMU crashed the process ({_exit_text(code)}) in this check: a host "
+                                       f"making the same calls crashes too (the checks after it ran in a new process)"))
+        if culprit is not None:
+            remaining.remove(culprit)
+    order = {name: i for i, name in enumerate(FMU_CHECKS)}
+    return sorted(results, key=lambda r: order.get(r.check, len(order)))
+
+
+def _child(argv: list[str]) -> None:
+    """`python -m dynplat_fmu.compliance --child FMU WORKDIR EVENTS CHECK...`: run the checks,
+    one JSON line per event in EVENTS, flushed, so the parent knows where a crash happened."""
+    faulthandler.enable()   # a crash leaves the Python stack in the child's stderr
+    path, run, events, names = Path(argv[0]), Path(argv[1]), Path(argv[2]), argv[3:]
+    with open(events, "a") as out:
+        def emit(event):
+            out.write(json.dumps({"begin": event} if isinstance(event, str) else {"result": asdict(event)}) + "\n")
+            out.flush()
+        _run_fmu_checks(path, run, names, emit)
 
 
 # ----------------------------------------------------------------------------- SSP checks
@@ -884,8 +1328,12 @@ def _ssp_checks(path: Path) -> list[CheckResult]:
 
 
 # ----------------------------------------------------------------------------- API
-def validate_paths(paths: list[Path]) -> list[CheckResult]:
-    """Every check on each .fmu file and .ssp archive (a folder with SystemStructure.ssd counts as SSP)."""
+def validate_paths(paths: list[Path], checker: Path | None = None, isolate: bool = True,
+                   checks=FMU_CHECKS) -> list[CheckResult]:
+    """Every check on each .fmu file and .ssp archive (a folder with SystemStructure.ssd counts
+    as SSP); the FMU Compliance Checker on each FMU when checker is given. checks: the FMU
+    checks to run (names in FMU_CHECKS); isolate=False runs them in this process (for tests
+    that change the module's tolerances)."""
     results: list[CheckResult] = []
     with tempfile.TemporaryDirectory(prefix="dynplat_validate_") as tmp:
         work = Path(tmp)
@@ -895,7 +1343,9 @@ def validate_paths(paths: list[Path]) -> list[CheckResult]:
                 if not p.exists():
                     results.append(CheckResult(p.name, "exists", False, f"{p}: no such file"))
                 elif p.suffix.lower() == ".fmu":
-                    results += _fmu_checks(p, work / str(i))
+                    results += _fmu_checks(p, work / str(i), isolate, checks)
+                    if checker is not None:
+                        results += _compliance_checker(p, checker, work / str(i))
                 elif p.suffix.lower() in (".ssp", ".ssd") or p.is_dir():
                     results += _ssp_checks(p)
                 else:
@@ -906,11 +1356,52 @@ def validate_paths(paths: list[Path]) -> list[CheckResult]:
     return results
 
 
-def main(paths: list[str], as_json: bool) -> int:
-    results = validate_paths([Path(p) for p in paths])
+def _xml_text(text: str) -> str:
+    """text without the control characters XML 1.0 cannot carry."""
+    return re.sub(r"[\x00-\x08\x0b\x0c\x0e-\x1f]", "?", text)
+
+
+def write_junit(results: list[CheckResult], path: Path) -> None:
+    """JUnit XML as CI servers read it: one testsuite per FMU/SSP, one testcase per check, a
+    failure element (message = the detail) for each FAIL, the detail of a PASS in system-out."""
+    suites = ET.Element("testsuites", name="dynplat validate", tests=str(len(results)),
+                        failures=str(sum(not r.passed for r in results)), errors="0")
+    for target in dict.fromkeys(r.target for r in results):
+        mine = [r for r in results if r.target == target]
+        suite = ET.SubElement(suites, "testsuite", name=target, tests=str(len(mine)),
+                              failures=str(sum(not r.passed for r in mine)), errors="0", skipped="0")
+        for r in mine:
+            case = ET.SubElement(suite, "testcase", classname=f"dynplat validate.{target}", name=r.check)
+            if r.passed:
+                ET.SubElement(case, "system-out").text = _xml_text(r.detail)
+            else:
+                failure = ET.SubElement(case, "failure", message=_xml_text(r.detail), type="FAIL")
+                failure.text = _xml_text(r.detail)
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    ET.ElementTree(suites).write(partial, encoding="utf-8", xml_declaration=True)
+    partial.replace(path)
+
+
+def main(paths: list[str], as_json: bool, checker: Path | str | None = "auto", junit: Path | None = None) -> int:
+    """Print the results (lines or JSON), write JUnit XML to junit when given; 0 when all pass.
+    checker: the Compliance Checker's path, "auto" for find_checker(), None not to run it."""
+    found = find_checker() if checker == "auto" else Path(checker) if checker is not None else None
+    results = validate_paths([Path(p) for p in paths], checker=found)
+    if checker == "auto" and found is None and any(Path(p).suffix.lower() == ".fmu" and Path(p).is_file()
+                                                   for p in paths):
+        results.append(CheckResult("dynplat validate", "FMU Compliance Checker", True,
+                                   f"not run: not found (give --checker PATH, set {CHECKER_ENV}, or place it at "
+                                   f"{CHECKER_DEFAULT})"))
+    if junit is not None:
+        write_junit(results, junit)
     if as_json:
         print(json.dumps([asdict(r) for r in results], indent=2))
     else:
         for r in results:
             print(f"{'PASS' if r.passed else 'FAIL'}  {r.target}  {r.check}  {r.detail}")
     return 0 if results and all(r.passed for r in results) else 1
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
+    _child(sys.argv[2:])
