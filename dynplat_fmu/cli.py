@@ -180,7 +180,11 @@ def _validate(args) -> None:
     paths = args.paths or sorted(map(str, Path("fmus").glob("*.fmu"))) + sorted(map(str, REPO_SSP.glob("*.ssp")))
     if not paths:
         raise UserError("nothing to validate: no fmus/*.fmu or ssp/*.ssp (run dynplat build) and no paths given")
-    code = validate_main(paths, args.json)
+    if args.checker is not None and not Path(args.checker).is_file():
+        raise UserError(f"--checker {args.checker}: no such file")
+    if args.junit is not None and (Path(args.junit).is_dir() or not Path(args.junit).resolve().parent.is_dir()):
+        raise UserError(f"--junit {args.junit}: not a file in an existing folder")
+    code = validate_main(paths, args.json, checker=args.checker or "auto", junit=args.junit)
     if code:
         raise SystemExit(code)
 
@@ -247,6 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     validate = commands.add_parser("validate", help="FMU and SSP compliance checks, one PASS/FAIL line each")
     validate.add_argument("paths", nargs="*", help=".fmu files and .ssp archives (default: fmus/*.fmu ssp/*.ssp)")
     validate.add_argument("--json", action="store_true", help="print the results as JSON")
+    validate.add_argument("--checker", metavar="PATH",
+                          help="FMU Compliance Checker to run on each FMU, its errors as FAIL lines (default: "
+                               "$DYNPLAT_FMU_CHECKER, else ../shared/importers/bin/fmuCheck.linux64 beside the repository)")
+    validate.add_argument("--junit", metavar="FILE", help="also write the results as JUnit XML, one testcase per check")
     validate.set_defaults(run=_validate)
 
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
