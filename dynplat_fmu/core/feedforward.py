@@ -51,13 +51,19 @@ keeps moving; over a sinusoid that is a lag of h/2 (0.2 % of C_FFW at 6 rad/s an
 lead_steps * h ahead with constant acceleration, which is the mid-step value and removes
 the lag to second order. Set it to 0 for eq. 7 evaluated at the input instant; under a
 Jacobi master, whose inputs arrive one step late, 1.5 compensates that delay as well.
+The lead is capped at MAX_LEAD (1 s) with a warning: extrapolating a sea's motion with a
+constant acceleration over a good part of its period means nothing, and over a very long
+step (1e300 s) it overflows. Every step h > 0 is therefore accepted.
 """
 from __future__ import annotations
 
 import math
+import warnings
 
 from .controller import Enable, HatParameters, InputGuard
 from .kinematics import actuators, interior_angles
+
+MAX_LEAD = 1.0   # s, the longest extrapolation of the base motion (module docstring)
 
 
 class Feedforward:
@@ -95,11 +101,15 @@ class Feedforward:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Change the communication step (s); the lead follows it."""
+        """Change the communication step (s); the lead follows it, up to MAX_LEAD (warned)."""
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         self.h = float(h)
         self._lead = self.lead_steps * self.h
+        if self._lead > MAX_LEAD:
+            warnings.warn(f"Feedforward lead lead_steps x h = {self._lead:g} s shortened to {MAX_LEAD:g} s for the "
+                          f"{h:g} s step", stacklevel=2)
+            self._lead = MAX_LEAD
 
     def demand(self, y, y_dot, y_ddot, phi, phi_dot, phi_ddot):
         """Actuator rates and accelerations (l_dot_b1, l_dot_b2, l_ddot_b1, l_ddot_b2) in
