@@ -254,3 +254,34 @@ def test_the_fast_path_switched_off_gives_bit_identical_results(hosts, monkeypat
     monkeypatch.setenv("DYNPLAT_FMU_GUARD_FAST_PATH", "0")
     without_store = _platform_run(hosts)
     assert with_store == without_store
+
+
+def test_a_step_past_the_stop_time_is_refused(instance):
+    """FMI 2.0 section 2.1.6: with stopTimeDefined, computing past stopTime is fmi2Error."""
+    h = instance
+    h.fmu.setupExperiment(startTime=0.0, stopTime=2 * H)
+    h.fmu.enterInitializationMode()
+    h.fmu.exitInitializationMode()
+    assert h.status("doStep", 0.0, 3 * H) == ERROR
+    assert any("would pass stopTime" in m for _, _, m in h.messages)
+    assert h.status("doStep", 0.0, H) == OK
+    assert h.status("doStep", H, (1.0 + 1e-13) * H) == OK  # a host clock's rounding is not "past"
+
+
+def test_a_stop_time_before_the_start_time_is_refused(instance):
+    assert instance.status("setupExperiment", None, 1.0, 0.5) == ERROR
+    assert instance.status("setupExperiment", None, 0.0, 1.0) == OK
+
+
+def test_truncated_padded_or_altered_states_are_refused_at_deserialization(instance):
+    h = instance
+    h.initialize()
+    state = h.fmu.getFMUstate()
+    data = bytes(h.fmu.serializeFMUstate(state))
+    h.fmu.freeFMUstate(state)
+    flipped = bytearray(data)
+    flipped[len(data) // 2] ^= 0x01
+    for bad in (data[:-1], data + b"\0", bytes(flipped)):
+        assert h.status("deSerializeFMUstate", bad) == ERROR
+    assert any("damaged" in m for _, _, m in h.messages)
+    h.fmu.freeFMUstate(h.fmu.deSerializeFMUstate(data))

@@ -363,6 +363,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     fmi2Status status = end_call(w, inner.Reset(w->inner));
     if (!succeeded(status)) return status;
     w->state = S_INSTANTIATED;
+    w->stop_defined = 0;
     fmi2Status drained = drain_constructor_log(w); /* Reset re-runs the model's constructor */
     return drained > status ? drained : status;
 }
@@ -391,10 +392,25 @@ fmi2Status fmi2Reset(fmi2Component c)
         return end_call(w, inner.name(w->inner, vr, nvr, value));                     \
     }
 
-GUARDED(SetupExperiment, REFUSE_IF_DEAD,
-        (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
-         fmi2Boolean stopTimeDefined, fmi2Real stopTime),
-        (w->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Wrapper *w = enter(c, "fmi2SetupExperiment", ALLOWED_SetupExperiment, REFUSE_IF_DEAD);
+    if (!w) return fmi2Error;
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        guard_error(w, "fmi2SetupExperiment", "stopTime = %.17g is not a time at or after startTime = %.17g",
+                    stopTime, startTime);
+        return fmi2Error;
+    }
+    begin_call(w);
+    fmi2Status status =
+        end_call(w, inner.SetupExperiment(w->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
+    if (succeeded(status)) {
+        w->stop_defined = stopTimeDefined != fmi2False;
+        w->stop_time = stopTime;
+    }
+    return status;
+}
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
@@ -480,6 +496,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!w) return fmi2Error;
     if (!__builtin_isfinite(currentCommunicationPoint)) {
         guard_error(w, "fmi2DoStep", "currentCommunicationPoint = %g is not finite", currentCommunicationPoint);
+        return fmi2Error;
+    }
+    /* Rounding of a host's own clock is not "past": a relative 1e-9 of the times involved. */
+    double end = currentCommunicationPoint + communicationStepSize;
+    double scale = __builtin_fabs(w->stop_time), h = __builtin_fabs(communicationStepSize);
+    if (w->stop_defined && end > w->stop_time + 1e-9 * (scale > h ? scale : h)) {
+        guard_error(w, "fmi2DoStep", "the step to %.17g s would pass stopTime = %.17g s set in fmi2SetupExperiment",
+                    end, w->stop_time);
         return fmi2Error;
     }
     begin_call(w);

@@ -3,6 +3,7 @@
  */
 #include "guard.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -12,13 +13,52 @@
  * guard hands out its own handles, registered like instances: a pointer the host made up,
  * freed twice or took from another FMU is refused without being touched. A handle also
  * records the FMI state the instance was in, which fmi2SetFMUstate restores, and the
- * serialized form starts with a header of the guard's (tag, format version, that state)
+ * serialized form starts with a header of the guard's (tag, format version, that state, the
+ * length and CRC-32 of what follows)
  * in front of the model's own bytes, which the model checks in turn.
  */
 #define STATE_MAGIC 0x47535432u /* arbitrary tag ("GST2") */
 #define SERIAL_TAG "dynplat-fmu state"
 #define SERIAL_VERSION 1u
-#define SERIAL_HEADER (sizeof SERIAL_TAG + 2 * sizeof(unsigned))
+
+/* Written field by field after SERIAL_TAG (its NUL included), in the host's byte order. */
+typedef struct {
+    uint32_t version;
+    uint32_t fmi_state;
+    uint64_t length; /* of the model's bytes that follow */
+    uint32_t crc;    /* CRC-32 (IEEE 802.3) of those bytes */
+} SerialHeader;
+#define SERIAL_HEADER (sizeof SERIAL_TAG + 3 * sizeof(uint32_t) + sizeof(uint64_t))
+
+static void write_header(fmi2Byte *bytes, const SerialHeader *h)
+{
+    char *p = bytes;
+    memcpy(p, SERIAL_TAG, sizeof SERIAL_TAG), p += sizeof SERIAL_TAG;
+    memcpy(p, &h->version, 4), p += 4;
+    memcpy(p, &h->fmi_state, 4), p += 4;
+    memcpy(p, &h->length, 8), p += 8;
+    memcpy(p, &h->crc, 4);
+}
+
+static void read_header(const fmi2Byte *bytes, SerialHeader *h)
+{
+    const char *p = bytes + sizeof SERIAL_TAG;
+    memcpy(&h->version, p, 4), p += 4;
+    memcpy(&h->fmi_state, p, 4), p += 4;
+    memcpy(&h->length, p, 8), p += 8;
+    memcpy(&h->crc, p, 4);
+}
+
+/* A truncated, padded or altered state is refused here, before the model parses it. */
+static uint32_t crc32(const fmi2Byte *data, size_t n)
+{
+    uint32_t crc = 0xFFFFFFFFu;
+    for (size_t i = 0; i < n; i++) {
+        crc ^= (unsigned char)data[i];
+        for (int k = 0; k < 8; k++) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return ~crc;
+}
 
 typedef struct GuardState {
     unsigned magic;
@@ -178,11 +218,12 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
                     SERIAL_HEADER + model);
         return fmi2Error;
     }
-    unsigned header[2] = {SERIAL_VERSION, s->fmi_state};
-    memcpy(bytes, SERIAL_TAG, sizeof SERIAL_TAG);
-    memcpy(bytes + sizeof SERIAL_TAG, header, sizeof header);
     begin_call(w);
-    return end_call(w, inner.SerializeFMUstate(w->inner, s->inner, bytes + SERIAL_HEADER, model));
+    status = end_call(w, inner.SerializeFMUstate(w->inner, s->inner, bytes + SERIAL_HEADER, model));
+    if (!succeeded(status)) return status;
+    SerialHeader header = {SERIAL_VERSION, s->fmi_state, model, crc32(bytes + SERIAL_HEADER, model)};
+    write_header(bytes, &header);
+    return status;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
@@ -191,16 +232,22 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     if (!w) return fmi2Error;
     REQUIRE(w, "fmi2DeSerializeFMUstate", state);
     if (size) REQUIRE(w, "fmi2DeSerializeFMUstate", bytes);
-    unsigned header[2];
+    SerialHeader header;
     if (size < SERIAL_HEADER || memcmp(bytes, SERIAL_TAG, sizeof SERIAL_TAG) != 0) {
         guard_error(w, "fmi2DeSerializeFMUstate", "the %zu bytes are not a serialized state of a dynplat-fmu FMU",
                     size);
         return fmi2Error;
     }
-    memcpy(header, bytes + sizeof SERIAL_TAG, sizeof header);
-    if (header[0] != SERIAL_VERSION || !valid_fmi_state(header[1])) {
+    read_header(bytes, &header);
+    if (header.version != SERIAL_VERSION || !valid_fmi_state(header.fmi_state)) {
         guard_error(w, "fmi2DeSerializeFMUstate", "serialized state format %u (this FMU reads %u) or FMI state %u "
-                    "is unknown", header[0], SERIAL_VERSION, header[1]);
+                    "is unknown", (unsigned)header.version, SERIAL_VERSION, (unsigned)header.fmi_state);
+        return fmi2Error;
+    }
+    if (header.length != size - SERIAL_HEADER || header.crc != crc32(bytes + SERIAL_HEADER, size - SERIAL_HEADER)) {
+        guard_error(w, "fmi2DeSerializeFMUstate", "the serialized state is damaged: %zu bytes after the header where "
+                    "it says %llu, or its checksum does not match", size - SERIAL_HEADER,
+                    (unsigned long long)header.length);
         return fmi2Error;
     }
     GuardState *s = target_state(w, "fmi2DeSerializeFMUstate", state);
@@ -217,7 +264,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
         discard_new_state(s, state);
         return status > fmi2Error ? status : fmi2Error;
     }
-    keep_state(w, s, made, header[1], state);
+    keep_state(w, s, made, header.fmi_state, state);
     return status;
 }
 

@@ -91,6 +91,8 @@ typedef struct Wrapper {
     fmi2Type fmu_type;
     fmi2Boolean visible;
     unsigned state;  /* one of the FMI 2.0 states above */
+    int stop_defined; /* fmi2SetupExperiment's stopTime, which no step may pass (FMI 2.0 section 2.1.6) */
+    double stop_time;
     char *link_dir;  /* a private folder whose link names the FMU when its path would confuse pythonfmu */
     /* The model's shared Real store, empty (n_in = n_out = 0) until it attaches one. */
     struct {
