@@ -42,9 +42,11 @@ def abuse(unpacked, tmp_path_factory, request):
     print(report.slow())
     yield report
     reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
-        reporter.write_line("")
-        reporter.write_line(report.summary())
+    capture = request.config.pluginmanager.get_plugin("capturemanager")
+    if reporter is not None and capture is not None:
+        with capture.global_and_fixture_disabled():  # the counts belong in every run's output
+            reporter.write_line("")
+            reporter.write_line(report.summary())
 
 
 @pytest.mark.parametrize("model", sorted(FMU_CLASSES))
@@ -55,13 +57,18 @@ def test_no_crash_hang_or_wrong_ok(abuse, model):
                     pytrace=False)
 
 
-def test_size_and_reach(abuse):
-    """The run is as large as asked, reaches every state our FMUs can be in and calls every function."""
+def test_size(abuse):
+    """The run is as large as asked: every sequence played (or cut short by a crash or hang)."""
     assert not abuse.harness, abuse.harness[0]
-    lost = sum(f.kind in ("crash", "hang") for f in abuse.failures)  # a sequence cut short by its worker's death
+    lost = sum(f.kind in ("crash", "hang") for f in abuse.failures)
     assert abuse.sequences + lost >= SEQUENCES * len(FMU_CLASSES)
     assert abuse.calls >= 0.8 * abuse.sequences * LENGTH
     assert abuse.must_fail >= 0.1 * abuse.calls
+
+
+@pytest.mark.skipif(SEQUENCES * LENGTH < 9 * 24, reason="a run smaller than the default need not reach everything")
+def test_reach(abuse):
+    """Every fmi2 function is called, and every state these FMUs can be in is reached."""
     assert [f for f in FUNCTIONS if not abuse.functions[f]] == []
     # stepInProgress, stepFailed and stepCanceled need fmi2Pending or fmi2Discard from fmi2DoStep,
     # which these FMUs never return.
