@@ -1,7 +1,6 @@
 """Base-motion sources and the vendor-vessel adapter, checked from first principles."""
 import copy
 import math
-import pickle
 import time
 
 import numpy as np
@@ -11,6 +10,8 @@ from scipy import signal
 from dynplat_fmu.core.base_motion import (
     CsvMotion, IrregularSea, Motion, SineMotion, SumOfSines, VesselAdapter, jonswap_spectrum,
     parse_components)
+from dynplat_fmu.core.parameters import PlatformParameters
+from dynplat_fmu.fmi import fmu_state
 
 G = 9.80665
 
@@ -348,17 +349,107 @@ def test_adapter_errors():
         adapter.step(0.0, 0.0, 0.0, 0.0)
 
 
+# --------------------------------------------------------------------------- plausibility warnings
+
+LEVER_X = 2.0  # m
+
+
+def vendor_10_hz(duration=5.0, omega=6.0, heave=0.010, pitch=math.radians(2.0), down_sign=1.0, down_rate_factor=1.0,
+                 pitch_rate_factor=1.0, adapter=None):
+    """The issue's vendor: CG down and pitch (with rates) of a base point moving heave sin(omega t),
+    pitch sin(omega t), lever_x = 2 m, sampled and held at 10 Hz; down and the rates may be
+    transformed. Returns (adapter, [(t, warning)], largest |y| passed on)."""
+    adapter = adapter or VesselAdapter(lever_x=LEVER_X)
+    warnings, largest = [], 0.0
+    for k in range(int(round(duration / H))):
+        ts = math.floor((k + 1) * H / 0.1 + 1e-9) * 0.1
+        p, p_dot = pitch * math.sin(omega * ts), pitch * omega * math.cos(omega * ts)
+        down = LEVER_X * math.sin(p) - heave * math.sin(omega * ts)  # y = -down + lever_x sin(pitch)
+        down_rate = LEVER_X * math.cos(p) * p_dot - heave * omega * math.cos(omega * ts)
+        m = adapter.step(k * H, H, down_sign * down, p, down_rate_factor * down_rate, pitch_rate_factor * p_dot)
+        largest = max(largest, abs(m.y))
+        warnings += [((k + 1) * H, w) for w in adapter.pending_warnings]
+        adapter.pending_warnings.clear()
+    return adapter, warnings, largest
+
+
+def test_consistent_vendor_signals_give_no_warning():
+    for omega in (1.0, 6.0, 16.0):  # up to where the 10 Hz difference quotient is 22 % off the mean rate
+        assert vendor_10_hz(omega=omega)[1] == []
+
+
+def test_down_flipped_and_down_rate_not_warns_once_naming_both():
+    """The issue's case: down flipped by a linear transformation, down_rate not."""
+    _, warnings, largest = vendor_10_hz(down_sign=-1.0)
+    assert largest > 1.0  # metres of base heave from a 10 mm motion: why the warning matters
+    rates = [w for _, w in warnings if "disagrees" in w]
+    assert len(rates) == 1 and "down_rate" in rates[0] and "input down " in rates[0]
+    assert all("pitch" not in w.split("(")[0] for w in rates)
+
+
+@pytest.mark.parametrize("factors, signals", [
+    ({"down_rate_factor": 0.0}, ("down_rate", "down")),             # rates never set
+    ({"pitch_rate_factor": 180 / math.pi}, ("pitch_rate", "pitch")),  # deg/s for rad/s
+    ({"pitch_rate_factor": -1.0}, ("pitch_rate", "pitch")),
+])
+def test_rates_in_wrong_units_or_sign_warn_once(factors, signals):
+    rates = [w for _, w in vendor_10_hz(**factors)[1] if "disagrees" in w]
+    assert len(rates) == 1
+    assert f"input {signals[0]} disagrees" in rates[0] and f"input {signals[1]} (" in rates[0]
+
+
+def stroke_travel(dy):
+    """Actuator travel for a base heave dy under a platform held still: |l(dy) - l(0)| with the
+    actuator from base joint (+-a, dy) to platform joint (+-R, h), SPEC section 1 geometry."""
+    p = PlatformParameters()
+    return abs(math.hypot(p.R - p.a, p.h - dy) - math.hypot(p.R - p.a, p.h))
+
+
+def test_base_motion_beyond_the_platform_stroke_warns_once():
+    stroke = PlatformParameters().stroke
+    amplitudes = np.linspace(0.04, 0.06, 2001)
+    within = max(a for a in amplitudes if stroke_travel(a) <= 0.98 * stroke)  # heave amplitudes 2 % either side
+    beyond = min(a for a in amplitudes if stroke_travel(a) >= 1.02 * stroke)
+    for heave, expected in ((within, 0), (beyond, 1)):
+        # pure heave: the vendor's down is -y; positions only, so the rate check stays out of it
+        adapter, warnings = VesselAdapter(), []
+        for k in range(3000):
+            t = (k + 1) * H
+            adapter.step(k * H, H, -heave * math.sin(6.0 * t), 0.0)
+            warnings += adapter.pending_warnings
+            adapter.pending_warnings.clear()
+        assert len(warnings) == expected, warnings
+    assert "stroke" in warnings[0] and f"{stroke:g} m" in warnings[0]
+
+
+def test_warnings_do_not_change_the_outputs():
+    """The checks only read the inputs: a run that warns gives the same outputs as one that cannot."""
+    quiet = VesselAdapter(lever_x=LEVER_X)
+    quiet._check_rates = lambda *args: None
+    quiet._stroke_warned = True
+    loud = VesselAdapter(lever_x=LEVER_X)
+    for k in range(3000):
+        inputs = (k * H, H, -0.05 * math.sin(6 * k * H), 0.01 * k * H, 0.3 * math.cos(6 * k * H), 0.0)
+        assert loud.step(*inputs) == quiet.step(*inputs)
+    assert loud.pending_warnings and not quiet.pending_warnings
+
+
 # --------------------------------------------------------------------------- state
 
-def test_sources_survive_deepcopy_and_pickle(tmp_path):
+def serialized(source):
+    """source through the FMUs' serialized-state format and back."""
+    return fmu_state.decode(fmu_state.encode(source, "BaseMotion"), "BaseMotion")
+
+
+def test_sources_survive_deepcopy_and_serialization(tmp_path):
     path = write_csv(tmp_path / "s.csv", ["time", "y"], [(0, 0), (1, 0.1), (2, 0.0)])
     for source in (SineMotion(), SumOfSines("0.01:6"), IrregularSea(), CsvMotion(path)):
-        for clone in (copy.deepcopy(source), pickle.loads(pickle.dumps(source))):
+        for clone in (copy.deepcopy(source), serialized(source)):
             assert clone.evaluate(0.77) == source.evaluate(0.77)
     adapter = VesselAdapter(lever_x=2.0)
     for k in range(400):
         adapter.step(k * H, H, 0.1 * math.sin(6 * k * H), 0.01 * k * H, 0.6 * math.cos(6 * k * H))
-    clones = [copy.deepcopy(adapter), pickle.loads(pickle.dumps(adapter))]
+    clones = [copy.deepcopy(adapter), serialized(adapter)]
     for k in range(400, 700):
         inputs = (k * H, H, 0.1 * math.sin(6 * k * H), 0.01 * k * H, 0.6 * math.cos(6 * k * H))
         expected = adapter.step(*inputs)

@@ -227,3 +227,34 @@ def test_what_limits_the_defaults_at_10_hz_is_the_base_estimator(runs):
     assert jitter["10 Hz fast"] < 1.5 * jitter["nominal"]
     worst = max(b / a for a, b in _ratios(runs, 10.0).values())
     assert worst > 2.0                                   # the defaults miss the 2x goal at 10 Hz
+
+
+# ---- plausibility warnings of the VesselAdapter FMU (fmi2Warning, once each) ---------------------
+def _adapter_warnings(hosts, down_sign):
+    """VesselAdapter (lever_x = 2 m) fed 2 s of the stand-in vendor's 10 Hz signals, with down
+    multiplied by down_sign and down_rate not; the fmi2Warning messages it logs."""
+    from fmi_host import WARNING, start, vr
+
+    host = hosts("VesselAdapter")
+    start(host, reals={"lever_x": LEVER_X})
+    inputs = vr(host, "down", "pitch", "down_rate", "pitch_rate")
+    h = 1 / 1500
+    for k in range(3000):
+        ts = math.floor((k + 1) * h / UPDATE + 1e-9) * UPDATE
+        p, p_dot = PITCH * math.sin(OMEGA * ts), PITCH * OMEGA * math.cos(OMEGA * ts)
+        down = LEVER_X * math.sin(p) - HEAVE * math.sin(OMEGA * ts)  # base heave up = -down + lever_x sin(pitch)
+        down_rate = LEVER_X * math.cos(p) * p_dot - HEAVE * OMEGA * math.cos(OMEGA * ts)
+        host.fmu.setReal(inputs, [down_sign * down, p, down_rate, p_dot])
+        host.fmu.doStep(k * h, h)
+    return [m for s, _, m in host.messages if s == WARNING]
+
+
+def test_adapter_fmu_warns_once_when_down_is_flipped_and_down_rate_not(hosts):
+    warnings = _adapter_warnings(hosts, -1.0)
+    assert len(warnings) == 2, warnings
+    assert sum("input down_rate disagrees with the rate of change of input down " in w for w in warnings) == 1
+    assert sum("stroke" in w for w in warnings) == 1
+
+
+def test_adapter_fmu_gives_no_warning_for_consistent_signals(hosts):
+    assert _adapter_warnings(hosts, 1.0) == []

@@ -5,7 +5,7 @@ Base motion is the heave ``y`` (m, positive up) and pitch ``phi`` (rad, positive
 ``(y, y_dot, y_ddot, phi, phi_dot, phi_ddot)`` whose entries are exact time derivatives of
 each other, because the platform plant integrates them as one kinematic state.
 
-Sources (all deep-copyable and picklable; `VesselAdapter` is the only stateful one):
+Sources (all deep-copyable plain data; `VesselAdapter` is the only stateful one):
   SineMotion     one sine per DOF (the paper's 6 rad/s test motion by default)
   SumOfSines     several sines per DOF, also from a compact string
   IrregularSea   JONSWAP sea through heave/pitch RAOs, Froude-scaled to the rig
@@ -25,6 +25,9 @@ from typing import Iterable, NamedTuple, Sequence
 import numpy as np
 from scipy import integrate
 from scipy.interpolate import CubicSpline
+
+from .kinematics import lengths
+from .parameters import PlatformParameters
 
 GRAVITY = 9.80665  # m/s^2, as in the plant
 
@@ -523,6 +526,73 @@ class _Reconstruction:
         return p + e0, v + e1, a + e2
 
 
+class _RateCheck:
+    """Whether a vendor's rate agrees with the rate of change of its position (one DOF).
+
+    At each vendor update the rate is integrated (trapezoidal over the updates) since the
+    last comparison; once SPAN has passed, the position's difference quotient q over that
+    span is compared with the mean rate r so integrated. Both estimate the mean rate over
+    the span: for a sine of omega sampled every T they differ by a factor
+    cos(omega T / 2) / sinc(omega T / 2) (3 % at 6 rad/s and 10 Hz, 22 % at 16 rad/s), while
+    a flipped sign gives r = -q, a rate of zero r = 0 and one in wrong units r = k q. Every
+    WINDOW comparisons, the rate disagrees when sum (q - r)^2 > TOLERANCE sum (q^2 + r^2) / 2,
+    unless the window is too quiet to judge (RMS below FLOOR). A hold of the vendor's output
+    restarts the comparison (`restart`).
+    """
+
+    SPAN = 0.05       # s, shortest span a position is differentiated over (keeps sample noise small)
+    WINDOW = 10       # comparisons per verdict
+    # Residual / signal energy above which the rate disagrees: 2 (1 - k)^2 / (1 + k^2) for r = k q, so
+    # k < 0.72 or k > 1.38; a consistent sine sampled at 10 Hz gives 0.001 at 6 rad/s, 0.06 at 16 rad/s.
+    TOLERANCE = 0.1
+    FLOOR = 1e-3      # m/s or rad/s, RMS below which a window is too quiet to judge
+
+    def __init__(self, position: str, rate: str, unit: str):
+        self.position, self.rate, self.unit = position, rate, unit
+        self.warned = False
+        self.restart()
+        self.residual = self.energy = 0.0  # sums of (q - r)^2 and (q^2 + r^2) / 2 in this window
+        self.count = 0
+
+    def restart(self) -> None:
+        self.anchor: tuple[float, float] | None = None  # (t, position) where the span starts
+        self.last = (0.0, 0.0)                          # (t, rate) of the previous update
+        self.integral = 0.0                             # of the rate since the anchor
+
+    def update(self, t: float, position: float, rate: float) -> str | None:
+        """Register a vendor update at time t; returns a warning when a window disagrees."""
+        if self.anchor is None:
+            self.anchor, self.last, self.integral = (t, position), (t, rate), 0.0
+            return None
+        t_last, rate_last = self.last
+        self.integral += 0.5 * (rate + rate_last) * (t - t_last)
+        self.last = (t, rate)
+        t_anchor, p_anchor = self.anchor
+        span = t - t_anchor
+        if span < self.SPAN:
+            return None
+        q, r = (position - p_anchor) / span, self.integral / span
+        self.anchor, self.integral = (t, position), 0.0
+        self.residual += (q - r) ** 2
+        self.energy += 0.5 * (q * q + r * r)
+        self.count += 1
+        if self.count < self.WINDOW:
+            return None
+        residual, energy, self.residual, self.energy, self.count = self.residual, self.energy, 0.0, 0.0, 0
+        if energy <= self.WINDOW * self.FLOOR ** 2 or residual <= self.TOLERANCE * energy:
+            return None
+        return (f"VesselAdapter: input {self.rate} disagrees with the rate of change of input {self.position} "
+                f"(at t = {t:.3f} s over {span:.3f} s: d({self.position})/dt = {q:.4g} {self.unit}, "
+                f"{self.rate} = {r:.4g} {self.unit}; RMS of the difference {math.sqrt(residual / self.WINDOW):.3g} "
+                f"{self.unit} over the last {self.WINDOW} comparisons). Check the sign and unit of both signals: "
+                "the base motion is reconstructed from both.")
+
+
+# What the adapter assumes of the Platform it feeds (it cannot see the Platform's parameters).
+_PLATFORM = PlatformParameters()
+_NOMINAL = lengths(0.0, 0.0, 0.0, 0.0, _PLATFORM.R, _PLATFORM.a, _PLATFORM.h)
+
+
 class VesselAdapter:
     """A vendor vessel simulator's motion at its CG turned into this product's base motion.
 
@@ -556,6 +626,13 @@ class VesselAdapter:
     sigma in position (and sigma/T in velocity) comes out about 90 sigma in position;
     history=2 gives 15 sigma at the price of a 9 % error at 6 rad/s and 10 Hz, positions
     only 6 sigma. Feed it clean signals.
+
+    Plausibility (fmi2Warning once each, the outputs are not changed): when rates are given,
+    each is compared with the rate of change of its position (`_RateCheck`); and the base
+    motion passed on is compared with what the Platform's stroke can follow: the actuator
+    travel that holding the platform still at its place at the first step would need, from
+    the exact kinematics with the Platform's default geometry and stroke (+-50 mm). The
+    messages wait in `pending_warnings` for the FMU to log them.
 
     Args:
         lever_x: base point forward of the CG, m.
@@ -591,6 +668,10 @@ class VesselAdapter:
         self._inputs: tuple | None = None
         self._t_update = self._interval = math.nan
         self.time = math.nan
+        self._rate_checks = (_RateCheck("down", "down_rate", "m/s"), _RateCheck("pitch", "pitch_rate", "rad/s"))
+        self._start: tuple[float, float] | None = None  # (y, phi) of the first step's output
+        self._stroke_warned = False
+        self.pending_warnings: list[str] = []
 
     def step(self, t: float, h: float, down: float, pitch: float,
              down_rate: float | None = None, pitch_rate: float | None = None) -> Motion:
@@ -627,10 +708,45 @@ class VesselAdapter:
                     dof.sample(t_end, position, None, self.position_history)
                 else:
                     dof.sample(t_end, position, rate, self.history)
+            self._check_rates(t_end, inputs, changed)
         self.time = t_end
         if self.base_point:
-            return Motion(*self._down.output(t_end), *self._pitch.output(t_end))
-        return self._base_point(self._down.output(t_end), self._pitch.output(t_end))
+            motion = Motion(*self._down.output(t_end), *self._pitch.output(t_end))
+        else:
+            motion = self._base_point(self._down.output(t_end), self._pitch.output(t_end))
+        if not self._stroke_warned:
+            self._check_stroke(t_end, motion)
+        return motion
+
+    def _check_rates(self, t: float, inputs: tuple, changed: bool) -> None:
+        down, pitch, down_rate, pitch_rate = inputs
+        for check, position, rate in zip(self._rate_checks, (down, pitch), (down_rate, pitch_rate)):
+            if rate is None or check.warned:
+                continue
+            if not changed:
+                check.restart()
+                continue
+            message = check.update(t, position, rate)
+            if message:
+                self.pending_warnings.append(message)
+                check.warned = True
+
+    def _check_stroke(self, t: float, motion: Motion) -> None:
+        if self._start is None:
+            self._start = (motion.y, motion.phi)
+            return
+        dy, dphi = motion.y - self._start[0], motion.phi - self._start[1]
+        p = _PLATFORM
+        # |change of l_i| <= |change of base joint i| <= |dy| + a |dphi|: the exact lengths only when that exceeds
+        if abs(dy) + p.a * abs(dphi) <= p.stroke:
+            return
+        travel = max(abs(l - l0) for l, l0 in zip(lengths(0.0, 0.0, dy, dphi, p.R, p.a, p.h), _NOMINAL))
+        if travel > p.stroke:
+            self._stroke_warned = True
+            self.pending_warnings.append(
+                f"VesselAdapter: at t = {t:.3f} s the base has moved {dy:.4g} m in heave and {dphi:.4g} rad in pitch "
+                f"since the first step, which needs {travel:.4g} m of actuator travel to hold the platform still; "
+                f"the Platform's stroke (default) is +-{p.stroke:g} m, so it will hit its end stops")
 
     def convert(self, down: float, pitch: float, down_rate: float = 0.0, pitch_rate: float = 0.0) -> Motion:
         """Base motion for a vessel state with no acceleration (used at initialisation)."""

@@ -105,7 +105,13 @@ class VesselAdapterSlave(DynplatSlave):
         return list(self.core.adapter.convert(down, pitch, down_rate, pitch_rate))
 
     def advance(self, t, h, inputs):
-        return list(self.core.step(t, h, inputs))
+        outputs = list(self.core.step(t, h, inputs))
+        pending = self.core.adapter.pending_warnings
+        if pending:  # the adapter's plausibility checks (core VesselAdapter), once each
+            for message in pending:
+                self._warning(message)
+            pending.clear()
+        return outputs
 
 
 class _Adapter:

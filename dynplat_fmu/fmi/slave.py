@@ -116,6 +116,9 @@ class DynplatSlave(Fmi2Slave):
     def _error(self, message: str) -> None:
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
 
+    def _warning(self, message: str) -> None:
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+
     def logging_warnings(self, action, *args):
         """action(*args), with the Python warnings it raises logged as FMI warnings. Only
         for rare calls (build, redesign): catching warnings costs microseconds."""
@@ -123,7 +126,7 @@ class DynplatSlave(Fmi2Slave):
             warnings.simplefilter("always")
             result = action(*args)
         for message in dict.fromkeys(str(warning.message) for warning in caught):  # once each, in order
-            self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+            self._warning(message)
         return result
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
