@@ -1446,10 +1446,14 @@ def _record_abnormal(report, kind, current, pending, calls, detail, job_tasks):
     call = pending["call"] if pending else None
     if call is None:
         code = "between calls"
+    elif call["fn"] == "Instantiate":
+        odd = [f"{k} {call[k]}" for k, usual in (("uri", "file:///path"), ("guid", "right"), ("name", "plain"),
+                                                 ("type", CO_SIMULATION), ("memory", "calloc")) if call[k] != usual]
+        code = "Instantiate with " + (", ".join(odd) or "the usual arguments")
     elif call["fn"] == "DoStep" and not pending["code"]:
         code = f"DoStep h = {call['h']!r}"
     else:
-        code = f"{call['fn']}: {pending['code'] or 'legal call'}"
+        code = pending["code"] or f"{call['fn']}: legal call"
     text = f"{render(call)} in state {pending['state']}: {detail}" if call else detail
     foreign = next((t["foreign"] for t in job_tasks if t["model"] == model), "")
     report.failures.append(Failure(kind, code, text, model, seq, list(calls), state=pending["state"] if pending else "",
