@@ -13,6 +13,7 @@ import resource
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 import zipfile
 from pathlib import Path
@@ -201,3 +202,9 @@ def test_sigkill_leaves_the_earlier_result(archives, tmp_path):
     run.communicate(timeout=60)
     assert run.returncode == -signal.SIGKILL
     assert result.read_bytes() == OLD and temporary.exists()
+    extractions = list(Path(tempfile.gettempdir()).glob(f"dynplat_fmus_{run.pid}_*"))
+    assert extractions
+    # the next run to the same place removes the killed run's leftovers
+    assert cli("simulate", archives["loop"], "--output-file", result, *SHORT).returncode == 0
+    assert sorted(os.listdir(tmp_path)) == ["r.csv"] and result.read_bytes() != OLD
+    assert not any(p.exists() for p in extractions)

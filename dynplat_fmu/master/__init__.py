@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import signal
 import threading
 from pathlib import Path
@@ -33,7 +34,7 @@ class Interrupted(Exception):
 
 
 def _seconds(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         raise UserInputError(f"the {what} must be a finite number of seconds, not {value!r}")
     return value
 

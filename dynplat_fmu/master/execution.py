@@ -20,7 +20,8 @@ names that cannot be compared, are refused.
 
 An FMU is extracted once per process (by content) and its folder reused by later runs: a
 pythonfmu library stays mapped after dlclose, so a fresh folder per run would map a new
-copy each time. The folders go when the process exits.
+copy each time. The folders go when the process exits (those of a killed process with the
+next process's first extraction).
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ import atexit
 import ctypes
 import hashlib
 import operator
+import os
 import shutil
 import struct
 import tempfile
@@ -55,12 +57,28 @@ def _remove_extractions() -> None:
         shutil.rmtree(root, ignore_errors=True)
 
 
+def process_gone(pid: int) -> bool:
+    """True when no process `pid` exists (its leftovers may be removed)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:
+        return False   # exists, another user's
+    return False
+
+
 def extracted(fmu: Path) -> str:
     """The folder FMU `fmu` is extracted into, shared by every run in this process."""
     digest = hashlib.sha256(fmu.read_bytes()).hexdigest()
     if digest not in _extracted:
         if not _extract_root:
-            _extract_root.append(tempfile.mkdtemp(prefix="dynplat_fmus_"))
+            prefix = "dynplat_fmus_"
+            for stale in Path(tempfile.gettempdir()).glob(f"{prefix}*_*"):
+                pid = stale.name[len(prefix):].partition("_")[0]
+                if pid.isdigit() and process_gone(int(pid)):
+                    shutil.rmtree(stale, ignore_errors=True)
+            _extract_root.append(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}_"))
             atexit.register(_remove_extractions)
         _extracted[digest] = extract(str(fmu), unzipdir=str(Path(_extract_root[0]) / digest[:16]))
     return _extracted[digest]

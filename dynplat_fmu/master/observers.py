@@ -2,11 +2,15 @@
 from __future__ import annotations
 
 import errno
+import glob
+import numbers
 import os
 import secrets
 import sys
 import time as _time
 from pathlib import Path
+
+from .execution import process_gone
 
 
 class CsvRecorder:
@@ -15,8 +19,9 @@ class CsvRecorder:
 
     The rows go to a temporary file beside `path`, which replaces `path` (os.replace) only
     when the run completes: a failed, interrupted or killed run leaves an earlier result
-    untouched. A failed run's rows are kept as `partial` (<stem>.partial<suffix>). A `path`
-    that exists and is not a regular file (/dev/null, a pipe) is written directly.
+    untouched. A failed run's rows are kept as `partial` (<stem>.partial<suffix>); the
+    temporary file of a killed run goes with the next run to the same path. A `path` that
+    exists and is not a regular file (/dev/null, a pipe) is written directly.
 
     Args:
         path: the CSV file.
@@ -24,7 +29,7 @@ class CsvRecorder:
     """
 
     def __init__(self, path: Path, decimation: int = 1):
-        if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
+        if isinstance(decimation, bool) or not isinstance(decimation, numbers.Integral) or decimation < 1:
             raise ValueError(f"decimation must be a whole number >= 1, not {decimation!r}")
         self.path, self.decimation = Path(path), decimation
         self.partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
@@ -44,6 +49,10 @@ class CsvRecorder:
         if not existing.is_dir():
             raise NotADirectoryError(errno.ENOTDIR, f"{existing} is not a folder", str(self.path))
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        for stale in self.path.parent.glob(f".{glob.escape(self.path.name)}.*.tmp"):  # of killed runs
+            pid = stale.name[len(self.path.name) + 2:].partition(".")[0]
+            if pid.isdigit() and process_gone(int(pid)):
+                stale.unlink(missing_ok=True)
         self._temporary = self.path.with_name(f".{self.path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
         self._file = open(self._temporary, "x", buffering=1 << 16)
 
