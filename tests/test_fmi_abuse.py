@@ -9,8 +9,8 @@ with the shortest sequence that reproduces it.
 
 Size of a run, from the environment: DYNPLAT_ABUSE_SEED (9), DYNPLAT_ABUSE_SEQUENCES per FMU (9),
 DYNPLAT_ABUSE_LENGTH calls per sequence (24), DYNPLAT_ABUSE_TIMEOUT seconds per call (20),
-DYNPLAT_ABUSE_JOBS worker processes (2). The counts are printed (pytest -s or -rA) and written to
-the terminal summary.
+DYNPLAT_ABUSE_JOBS worker processes (2). The counts are written to the terminal after this
+module's tests; the slowest calls too with pytest -s or -rA.
 """
 from __future__ import annotations
 
