@@ -285,3 +285,21 @@ def test_truncated_padded_or_altered_states_are_refused_at_deserialization(insta
         assert h.status("deSerializeFMUstate", bad) == ERROR
     assert any("damaged" in m for _, _, m in h.messages)
     h.fmu.freeFMUstate(h.fmu.deSerializeFMUstate(data))
+
+
+def test_a_state_serialized_by_another_fmu_is_refused(hosts):
+    other = hosts("Feedforward")
+    other.initialize()
+    state = other.fmu.getFMUstate()
+    data = bytes(other.fmu.serializeFMUstate(state))
+    other.fmu.freeFMUstate(state)
+    h = hosts(MODEL)
+    h.initialize()
+    assert h.status("deSerializeFMUstate", data) == ERROR
+    assert any("written by the FMU with GUID" in m for _, _, m in h.messages)
+
+
+def test_a_nan_or_negative_tolerance_is_refused(instance):
+    assert instance.status("setupExperiment", float("nan"), 0.0) == ERROR
+    assert instance.status("setupExperiment", -1e-6, 0.0) == ERROR
+    assert instance.status("setupExperiment", 1e-6, 0.0) == OK

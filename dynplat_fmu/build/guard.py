@@ -88,8 +88,8 @@ def compile_guard(output: Path, inner_library_name: str, guid: str) -> Path:
         raise RuntimeError(f"the FMI guard library can only be built on Linux, not on {sys.platform!r}")
     if not _LIBRARY_NAME.fullmatch(inner_library_name) or inner_library_name in (".", ".."):
         raise ValueError(f"inner_library_name must be a plain file name, got {inner_library_name!r}")
-    if not _GUID.fullmatch(guid):
-        raise ValueError(f"guid must be letters, digits, '-' and braces, got {guid!r}")
+    if not _GUID.fullmatch(guid) or len(guid) > 39:  # the serialized state keeps it in 40 bytes
+        raise ValueError(f"guid must be at most 39 letters, digits, '-' and braces, got {guid!r}")
 
     compiler = find_c_compiler()
     if compiler is None:

@@ -397,6 +397,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 {
     Wrapper *w = enter(c, "fmi2SetupExperiment", ALLOWED_SetupExperiment, REFUSE_IF_DEAD);
     if (!w) return fmi2Error;
+    if (toleranceDefined && !(tolerance >= 0.0 && tolerance < __builtin_inf())) {
+        guard_error(w, "fmi2SetupExperiment", "tolerance = %g is not a finite number >= 0", tolerance);
+        return fmi2Error;
+    }
     if (stopTimeDefined && !(stopTime >= startTime)) {
         guard_error(w, "fmi2SetupExperiment", "stopTime = %.17g is not a time at or after startTime = %.17g",
                     stopTime, startTime);

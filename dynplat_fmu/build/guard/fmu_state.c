@@ -4,6 +4,7 @@
 #include "guard.h"
 
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -13,8 +14,8 @@
  * guard hands out its own handles, registered like instances: a pointer the host made up,
  * freed twice or took from another FMU is refused without being touched. A handle also
  * records the FMI state the instance was in, which fmi2SetFMUstate restores, and the
- * serialized form starts with a header of the guard's (tag, format version, that state, the
- * length and CRC-32 of what follows)
+ * serialized form starts with a header of the guard's (tag, the FMU's GUID, format version,
+ * that state, the length and CRC-32 of what follows)
  * in front of the model's own bytes, which the model checks in turn.
  */
 #define STATE_MAGIC 0x47535432u /* arbitrary tag ("GST2") */
@@ -23,17 +24,19 @@
 
 /* Written field by field after SERIAL_TAG (its NUL included), in the host's byte order. */
 typedef struct {
+    char guid[40];   /* GUARD_MODEL_GUID: a state is only for the FMU (and build) that wrote it */
     uint32_t version;
     uint32_t fmi_state;
     uint64_t length; /* of the model's bytes that follow */
     uint32_t crc;    /* CRC-32 (IEEE 802.3) of those bytes */
 } SerialHeader;
-#define SERIAL_HEADER (sizeof SERIAL_TAG + 3 * sizeof(uint32_t) + sizeof(uint64_t))
+#define SERIAL_HEADER (sizeof SERIAL_TAG + 40 + 3 * sizeof(uint32_t) + sizeof(uint64_t))
 
 static void write_header(fmi2Byte *bytes, const SerialHeader *h)
 {
     char *p = bytes;
     memcpy(p, SERIAL_TAG, sizeof SERIAL_TAG), p += sizeof SERIAL_TAG;
+    memcpy(p, h->guid, 40), p += 40;
     memcpy(p, &h->version, 4), p += 4;
     memcpy(p, &h->fmi_state, 4), p += 4;
     memcpy(p, &h->length, 8), p += 8;
@@ -43,6 +46,8 @@ static void write_header(fmi2Byte *bytes, const SerialHeader *h)
 static void read_header(const fmi2Byte *bytes, SerialHeader *h)
 {
     const char *p = bytes + sizeof SERIAL_TAG;
+    memcpy(h->guid, p, 40), p += 40;
+    h->guid[39] = '\0';
     memcpy(&h->version, p, 4), p += 4;
     memcpy(&h->fmi_state, p, 4), p += 4;
     memcpy(&h->length, p, 8), p += 8;
@@ -221,7 +226,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
     begin_call(w);
     status = end_call(w, inner.SerializeFMUstate(w->inner, s->inner, bytes + SERIAL_HEADER, model));
     if (!succeeded(status)) return status;
-    SerialHeader header = {SERIAL_VERSION, s->fmi_state, model, crc32(bytes + SERIAL_HEADER, model)};
+    SerialHeader header = {{0}, SERIAL_VERSION, s->fmi_state, model, crc32(bytes + SERIAL_HEADER, model)};
+    snprintf(header.guid, sizeof header.guid, "%s", GUARD_MODEL_GUID);
     write_header(bytes, &header);
     return status;
 }
@@ -239,6 +245,11 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
         return fmi2Error;
     }
     read_header(bytes, &header);
+    if (strcmp(header.guid, GUARD_MODEL_GUID) != 0) {
+        guard_error(w, "fmi2DeSerializeFMUstate", "the state was written by the FMU with GUID '%s', not this one ('%s')",
+                    header.guid, GUARD_MODEL_GUID);
+        return fmi2Error;
+    }
     if (header.version != SERIAL_VERSION || !valid_fmi_state(header.fmi_state)) {
         guard_error(w, "fmi2DeSerializeFMUstate", "serialized state format %u (this FMU reads %u) or FMI state %u "
                     "is unknown", (unsigned)header.version, SERIAL_VERSION, (unsigned)header.fmi_state);
