@@ -104,6 +104,9 @@ SHORT = ("--stop-time", "0.05", "--no-progress")
     ((*SHORT, "--decimation", "0"), "decimation must be a whole number >= 1"),
     ((*SHORT, "--decimation", "-2"), "decimation must be a whole number >= 1"),
     ((*SHORT, "--decimation", "two"), "invalid int value"),
+    ((*SHORT, "--real-time", "0"), "real-time factor must be a positive finite number"),
+    ((*SHORT, "--real-time", "nan"), "real-time factor must be a positive finite number"),
+    ((*SHORT, "--decimation", "2", "--output-interval", "0.002"), "not allowed with argument"),
 ])
 def test_bad_experiments_are_refused(archives, tmp_path, args, message):
     result = tmp_path / "r.csv"

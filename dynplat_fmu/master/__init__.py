@@ -104,6 +104,8 @@ def simulate(ssp: str | Path, output_file: str | Path = "result.csv", *, stop_ti
     """
     if algorithm not in ALGORITHMS:
         raise UserInputError(f"unknown algorithm {algorithm!r}; choose {' or '.join(ALGORITHMS)}")
+    if real_time is not None and not (isinstance(real_time, numbers.Real) and 0 < real_time < math.inf):
+        raise UserInputError(f"the real-time factor must be a positive finite number, not {real_time!r}")
     try:
         recorder = CsvRecorder(Path(output_file), decimation)
     except ValueError as e:
@@ -152,7 +154,7 @@ def _run(execution: Execution, recorder: CsvRecorder, algorithm: str, steps: int
     observers = [recorder]
     if progress and Progress().enabled:  # a display only on a terminal: no per-step call otherwise
         observers.append(Progress())
-    if real_time:
+    if real_time is not None:
         observers.append(RealTimePacer(real_time))
     events = EventSchedule(system.events)
     t0, h = system.start_time, system.step_size
