@@ -1485,17 +1485,20 @@ def run_suite(fmu_dirs: dict[str, Path], scratch: Path, seed: int = 9, sequences
         thread.join()
 
     def check(failure: Failure, index: int):
-        """Replace a crash, hang or fatal's sequence by its slice when a fresh worker reproduces it."""
-        calls = slice_calls(failure.calls)
-        if len(calls) == len(failure.calls):
+        """Replace a crash, hang or fatal's sequence by the shortest of its candidate_calls that a
+        fresh worker reproduces it with (the first that does ends that worker)."""
+        candidates = [c for c in candidate_calls(failure.calls) if len(c) < len(failure.calls)]
+        if not candidates:
             return
         trial = Report(seed, length)
-        replay = {"model": failure.model, "foreign": _foreign(failure.model, models), "i": failure.seq,
-                  "calls": calls}
-        _run_worker(dict(base, replays=[replay]), timeout, max(120.0, timeout), trial, lock,
+        replays = [{"model": failure.model, "foreign": _foreign(failure.model, models), "i": failure.seq,
+                    "calls": calls} for calls in candidates]
+        _run_worker(dict(base, replays=replays), timeout, max(120.0, timeout), trial, lock,
                     scratch / f"check{index}.log")
-        if any((f.kind, f.code) == (failure.kind, failure.code) and len(f.calls) == len(calls) for f in trial.failures):
-            failure.calls, failure.how = calls, "the calls on its instances, replayed in a fresh process"
+        found = [f for f in trial.failures if (f.kind, f.code) == (failure.kind, failure.code)]
+        if found:
+            failure.calls = min((f.calls for f in found), key=len)
+            failure.how = "replayed in a fresh process"
 
     worst = [min(group, key=lambda f: len(f.calls)) for (kind, _), group in sorted(report.classes().items())
              if kind in ("crash", "hang", "fatal")][:checks]
@@ -1507,19 +1510,44 @@ def run_suite(fmu_dirs: dict[str, Path], scratch: Path, seed: int = 9, sequences
     return report
 
 
+def _refs(call: dict) -> set:
+    """The names of the FMU states and serialized states a call uses."""
+    recipe = call.get("bytes")
+    named = {recipe[1]} if recipe and len(recipe) > 1 and isinstance(recipe[1], str) else set()
+    return ({call.get("state"), call.get("reuse")} | named) - {None}
+
+
+def candidate_calls(calls: list[dict]) -> list[list[dict]]:
+    """Shorter sequences that may still end in the failure of calls[-1], shortest first: the
+    calls that change the instance's state, then with its fmi2SetXXX too, then its slice."""
+    sliced = slice_calls(calls)
+    skeleton = {"Instantiate", "SetupExperiment", "EnterInitializationMode", "ExitInitializationMode", "Terminate",
+                "Reset", "SetFMUstate"}
+
+    def keep(extra):
+        kept = {id(c) for c in sliced if c["fn"] in skeleton | extra} | {id(sliced[-1])}
+        while True:  # and whatever made the FMU states the kept calls use
+            names = set().union(*(_refs(c) for c in sliced if id(c) in kept))
+            grown = kept | {id(c) for c in sliced if c.get("bind") in names}
+            if grown == kept:
+                return [c for c in sliced if id(c) in kept]
+            kept = grown
+
+    ladder = []
+    for calls_ in (keep(set()), keep({"SetReal", "SetInteger", "SetBoolean", "SetString"}), sliced):
+        if not ladder or len(calls_) > len(ladder[-1]):
+            ladder.append(calls_)
+    return ladder
+
+
 def slice_calls(calls: list[dict]) -> list[dict]:
     """The calls the last one can depend on: those on its instance and on the instances that
     made the FMU states it uses (a shorter sequence for a crash that cannot be shrunk in place)."""
-    def refs(call):
-        recipe = call.get("bytes")
-        named = {recipe[1]} if recipe and len(recipe) > 1 and isinstance(recipe[1], str) else set()
-        return ({call.get("state"), call.get("reuse")} | named) - {None}
-
-    slots, names = {calls[-1].get("slot")}, refs(calls[-1])
+    slots, names = {calls[-1].get("slot")}, _refs(calls[-1])
     while True:
         kept = [c for c in calls[:-1] if c.get("slot") in slots or c.get("bind") in names] + [calls[-1]]
         grown_slots = slots | {c.get("slot") for c in kept}
-        grown_names = names.union(*(refs(c) for c in kept))
+        grown_names = names.union(*(_refs(c) for c in kept))
         if (grown_slots, grown_names) == (slots, names):
             return kept
         slots, names = grown_slots, grown_names

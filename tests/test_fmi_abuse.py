@@ -25,7 +25,7 @@ import pytest
 from dynplat_fmu.build.fmu import FMU_CLASSES
 from fmi_abuse import (CO_SIMULATION, ERROR, ERROR_STATE, FUNCTIONS, INITIALIZATION, INSTANTIATED, MODEL_EXCHANGE,
                        OK, ODD_FOLDER, STEP_COMPLETE, TERMINATED, URI_VARIANTS, Instance, ModelInfo, Oracle,
-                       Session, prepare_folders, run_suite, slice_calls)
+                       Session, candidate_calls, prepare_folders, run_suite, slice_calls)
 
 SEED = int(os.environ.get("DYNPLAT_ABUSE_SEED", "9"))
 SEQUENCES = int(os.environ.get("DYNPLAT_ABUSE_SEQUENCES", "9"))
@@ -193,3 +193,14 @@ def test_slice_keeps_the_instance_and_the_states_it_uses():
              {"fn": "GetFMUstate", "slot": "F", "bind": "s1"}, {"fn": "DoStep", "slot": "A"},
              {"fn": "SetFMUstate", "slot": "A", "state": "s1"}]
     assert slice_calls(calls) == [calls[0], calls[1], calls[4], calls[5], calls[6]]
+
+
+def test_candidates_for_a_fatal_go_from_the_state_changes_up_to_the_slice():
+    calls = [{"fn": "Instantiate", "slot": "A"}, {"fn": "SetReal", "slot": "A"},
+             {"fn": "SetupExperiment", "slot": "A"}, {"fn": "GetFMUstate", "slot": "A", "bind": "s1"},
+             {"fn": "EnterInitializationMode", "slot": "A"}, {"fn": "CancelStep", "slot": "A"},
+             {"fn": "ExitInitializationMode", "slot": "A"}, {"fn": "DoStep", "slot": "A"}]
+    skeleton, with_sets, sliced = candidate_calls(calls)
+    assert skeleton == [calls[i] for i in (0, 2, 4, 6, 7)]
+    assert with_sets == [calls[i] for i in (0, 1, 2, 4, 6, 7)]
+    assert sliced == calls
