@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import pickle
 
 import numpy as np
@@ -265,3 +266,22 @@ def test_parameters_are_validated():
         EquilibriumPoint(HatParameters(R_T=0.0))
     with pytest.raises(ValueError, match="M_P"):
         EquilibriumPoint(HatParameters(M_P=math.nan))
+
+
+def test_a_step_too_short_for_the_filter_is_refused_and_changes_nothing():
+    """Below 2 pi f_c h = 1e-5 a digital Butterworth's coefficients no longer hold its
+    dynamics (its DC gain, 1 by design, drifts; near 1e-10 the design divides by zero): such
+    a step is refused naming the bound; at the bound the DC gain is still 1 within 1e-5."""
+    import pickle
+
+    from dynplat_fmu.core.filters import butterworth
+    block = EquilibriumPoint(None, 1.0 / 1500.0)
+    block.step(0.0, 45.0, 45.0)
+    before = pickle.dumps(block)
+    h_min = 1e-5 / (2.0 * math.pi * 1.0)
+    for h in (1e-300, 1e-12, 0.99 * h_min):
+        with pytest.raises(ValueError, match=re.escape(f"step {h:g} s is below the smallest step")):
+            block.set_sample_time(h)
+        assert pickle.dumps(block) == before
+    for order in (1, 2, 4, 8):
+        assert butterworth(order, 1.0, 1.001 * h_min).dc_gain == pytest.approx(1.0, abs=1e-5)

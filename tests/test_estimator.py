@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import pickle
 
 import numpy as np
@@ -399,3 +400,40 @@ def test_broadband_sample_time_change_and_copies():
     inputs = [(-A * omega**2 * math.sin(omega * (t1[-1] + k * H)), 0.01 * k % 0.3) for k in range(1, 1000)]
     reference = [copies[0].step(*u) for u in inputs]
     assert [copies[1].step(*u) for u in inputs] == reference
+
+
+@pytest.mark.parametrize("method", BaseEstimator.METHODS)
+def test_a_step_below_the_smallest_is_refused_and_changes_nothing(method):
+    """The buffers are capped (MAX_BUFFER samples), so a step too short for them is refused
+    with the bound in the message, and the estimator runs on as if it had not been asked."""
+    estimator = BaseEstimator(method, H)
+    simulate(estimator, sine_acceleration(A, 6.0), sine_acceleration(P, 6.0), 1.0)
+    before = pickle.dumps(estimator)
+    h_min = estimator.smallest_step
+    if method in ("quarter_cycle", "lag_corrected"):   # the pi/omega_min delay buffer binds
+        assert h_min == pytest.approx(math.pi / 0.3 / (2 ** 17 - 2))
+    for h in (1e-300, 0.99 * h_min):
+        with pytest.raises(ValueError, match=re.escape(f"step {h:g} s is below the smallest step")):
+            estimator.set_sample_time(h)
+        assert pickle.dumps(estimator) == before
+    estimator.set_sample_time(1.01 * h_min)             # just inside: accepted
+    assert all(math.isfinite(v) for v in estimator.step(0.1, 0.01))
+
+
+def test_a_changed_step_regrids_the_history_by_linear_interpolation():
+    """The delay buffer after a step change holds the old samples linearly interpolated at
+    the new sample times (numpy.interp on the recorded input as the reference)."""
+    estimator = BaseEstimator("quarter_cycle", H)
+    t = np.arange(3000) * H
+    u = np.sin(6.0 * t) + 0.3 * np.sin(17.0 * t)
+    for value in u.tolist():
+        estimator.step(value, 0.0)
+    h2 = 1.0 / 700.0
+    estimator.set_sample_time(h2)
+    history = estimator._heave._history
+    delays = np.arange(len(history._samples) - 2) * h2
+    inside = delays <= t[-1] - t[0]
+    expected = np.interp(t[-1] - delays[inside], t, u)
+    got = np.array([history.delayed(d) for d in delays[inside].tolist()])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    assert not np.any(np.array([history.delayed(d) for d in delays[~inside].tolist()]))   # before the start: 0

@@ -241,3 +241,16 @@ def test_set_sample_time_moves_the_lead_and_parameters_are_validated():
         Feedforward(HatParameters(h=math.nan))
     with pytest.raises(ValueError, match="t_on"):
         Feedforward(t_on=math.inf)
+
+
+def test_the_lead_is_capped_at_one_second_with_a_warning():
+    """A very long step does not extrapolate the base motion over it: the lead stops at
+    MAX_LEAD = 1 s, the same output as a block whose lead is 1 s by its own parameters."""
+    from dynplat_fmu.core.feedforward import MAX_LEAD, Feedforward
+    base = (0.01, 0.06, -0.36, 0.03, 0.2, -1.2)
+    reference = Feedforward(None, 1.0, lead_steps=MAX_LEAD)
+    for h in (1e3, 1e300):
+        block = Feedforward(None, 1.0 / 1500.0)
+        with pytest.warns(UserWarning, match="shortened to 1 s"):
+            block.set_sample_time(h)
+        assert block.step(0.0, *base, 1.4, 1.4) == reference.step(0.0, *base, 1.4, 1.4)

@@ -1,5 +1,6 @@
 """Plant physics against independent computations: statics, kinematics, energy, symmetry, solve_ivp."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -265,3 +266,23 @@ def test_long_communication_steps_get_enough_substeps():
     for _ in range(5):
         coarse.step(0.2, V, V - 0.1, REST)
     np.testing.assert_allclose(coarse.state, fine.state, rtol=1e-6, atol=1e-9)
+
+
+def test_the_work_per_step_is_capped_and_a_longer_step_changes_nothing():
+    """At most MAX_SUBSTEPS RK4 steps per communication step: a step that would need more
+    (a 1e9 s step, or 1e300 s) is refused before the state moves; n_substeps and max_substep
+    are refused outside their declared ranges."""
+    from dynplat_fmu.core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS
+    model = PlatformModel(P, x0=0.001)
+    h_max = MAX_SUBSTEPS / 3000.0
+    for h in (1.001 * h_max, 1e9, 1e300):
+        with pytest.raises(ValueError, match=re.escape(f"step {h:g} s is above the longest step")):
+            model.step(h, 0.9, 0.9, REST)
+        assert model.state == [0.001, 0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="n_substeps"):
+        PlatformModel(P, n_substeps=MAX_SUBSTEPS + 1)
+    for max_substep in (0.5 * MAX_SUBSTEP_RANGE[0], 2.0 * MAX_SUBSTEP_RANGE[1], math.nan):
+        with pytest.raises(ValueError, match="max_substep"):
+            PlatformModel(P, max_substep=max_substep)
+    model.step(1e-300, 0.9, 0.9, REST)       # any short step is fine: the state moves by ~ h
+    assert model.state[:2] == [0.001, 0.0] and max(abs(v) for v in model.state[2:]) < 1e-290
