@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from pythonfmu.enums import Fmi2Status
+
 from dynplat_fmu.fmi import fmu_state
 from dynplat_fmu.fmi.controllers import ControlSumSlave
 from fmi_host import ERROR, FATAL, OK, start
@@ -100,9 +102,10 @@ def test_crafted_pickle_does_not_run_code(stepping, tmp_path):
     guard_header, _ = model_part(stepping.serialized)
     marker = tmp_path / "ran"
     crafted = pickle.dumps(_RunsCode(f"touch '{marker}'"))
-    assert_refused_and_usable(stepping, crafted, "")  # refused by the guard's header check
-    # behind a valid guard header, the bytes reach the model, which refuses them unread
-    assert_refused_and_usable(stepping, guard_header + crafted, "not a dynplat FMU state")
+    assert_refused_and_usable(stepping, crafted, "")
+    assert_refused_and_usable(stepping, guard_header + crafted, "")
+    # the model's own decoder, which pythonfmu hands the bytes behind the guard's header
+    assert "not a dynplat FMU state" in ControlSumSlave._fmu_state_from_bytes(crafted).reason
     assert not marker.exists()
 
 
@@ -113,6 +116,8 @@ def test_random_garbage_is_refused(stepping):
         garbage = bytes(rng.randrange(256) for _ in range(n))
         assert_refused_and_usable(stepping, garbage, "")
         assert_refused_and_usable(stepping, guard_header + garbage, "")
+        with pytest.raises(fmu_state.StateError):
+            fmu_state.decode(garbage, "ControlSum")
 
 
 def test_truncated_and_padded_states_are_refused(stepping):
@@ -121,13 +126,21 @@ def test_truncated_and_padded_states_are_refused(stepping):
     for cut in (1, start_of_model, start_of_model + 19, start_of_model + 20, start_of_model + 21, len(good) // 2,
                 len(good) - 1):
         assert_refused_and_usable(stepping, good[:cut], "")
-    assert_refused_and_usable(stepping, good + b"\0", "truncated or padded")
+        if cut > start_of_model:
+            with pytest.raises(fmu_state.StateError, match="shorter than|truncated or padded"):
+                fmu_state.decode(good[start_of_model:cut], "ControlSum")
+    assert_refused_and_usable(stepping, good + b"\0", "")
+    with pytest.raises(fmu_state.StateError, match="truncated or padded"):
+        fmu_state.decode(good[start_of_model:] + b"\0", "ControlSum")
 
 
-def test_altered_byte_fails_the_checksum(stepping):
-    good = bytearray(stepping.serialized)
-    good[len(good) // 2] ^= 0x10
-    assert_refused_and_usable(stepping, bytes(good), "checksum")
+def test_altered_byte_is_refused(stepping):
+    for at in (len(stepping.serialized) // 2, len(stepping.serialized) - 2):
+        altered = bytearray(stepping.serialized)
+        altered[at] ^= 0x10
+        assert_refused_and_usable(stepping, bytes(altered), "")
+        with pytest.raises(fmu_state.StateError, match="checksum"):
+            fmu_state.decode(model_part(bytes(altered))[1], "ControlSum")
 
 
 def test_state_of_another_model_is_refused_naming_both(stepping, hosts):
@@ -136,8 +149,36 @@ def test_state_of_another_model_is_refused_naming_both(stepping, hosts):
     state = other.fmu.getFMUstate()
     foreign = other.fmu.serializeFMUstate(state)
     other.fmu.freeFMUstate(state)
-    assert_refused_and_usable(stepping, foreign, "BaseMotion")
-    assert "ControlSum" in [m for s, _, m in stepping.messages if s == ERROR][-1]
+    assert_refused_and_usable(stepping, foreign, "")
+    with pytest.raises(fmu_state.StateError, match="BaseMotion.*not by this 'ControlSum"):
+        fmu_state.decode(model_part(foreign)[1], "ControlSum")
+
+
+def test_a_refused_state_gives_fmi2error_at_set_and_the_slave_carries_on():
+    """pythonfmu decodes on the class, where nothing can be logged: the refusal is reported when
+    the state is set, and the slave's own state is untouched."""
+    slave = ControlSumSlave(instance_name="python")
+    slave.setup_experiment(0.0)
+    slave.enter_initialization_mode()
+    slave.exit_initialization_mode()
+    inputs = range(slave._inputs.start, slave._inputs.stop)
+    kept = slave._get_fmu_state()
+
+    def steps():
+        rows = []
+        for k in range(20):
+            slave.set_real(list(inputs), [0.3 + 0.01 * k * i for i, _ in enumerate(inputs)])
+            slave.do_step(k * H, H)
+            rows.append(slave.get_real([slave._outputs.start, slave._outputs.start + 1]))
+        return rows
+
+    expected = steps()
+    slave._set_fmu_state(kept)
+    slave.log_queue.clear()
+    slave._set_fmu_state(ControlSumSlave._fmu_state_from_bytes(b"not a state of this model"))
+    assert [m.status for m in slave.log_queue] == [Fmi2Status.error]
+    assert "refused" in slave.log_queue[0].msg and "not a dynplat FMU state" in slave.log_queue[0].msg
+    assert steps() == expected
 
 
 def test_serialized_state_follows_the_documented_layout(stepping):

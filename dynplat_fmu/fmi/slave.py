@@ -130,13 +130,11 @@ class DynplatSlave(Fmi2Slave):
         return result
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        # pythonfmu 0.7 passes the start time only; a Python caller may give the stop time.
+        # pythonfmu 0.7 passes the start time only; the stop time and tolerance are the guard's to check.
         if not math.isfinite(start_time):
             self._error(f"fmi2SetupExperiment: start time {start_time} is not finite; refused")
-        elif stop_time is not None and not stop_time >= start_time:
-            self._error(f"fmi2SetupExperiment: stop time {stop_time} is before the start time {start_time}; refused")
-        else:
-            self._start_time = float(start_time)
+            return
+        self._start_time = float(start_time)
 
     def enter_initialization_mode(self, *args):
         if self._phase != _INSTANTIATED:
