@@ -416,15 +416,20 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     return status;
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{
-    Wrapper *w = enter(c, "fmi2EnterInitializationMode", ALLOWED_EnterInitializationMode, REFUSE_IF_DEAD);
-    if (!w) return fmi2Error;
-    begin_call(w);
-    fmi2Status status = end_call(w, inner.EnterInitializationMode(w->inner));
-    if (succeeded(status)) w->state = S_INIT_MODE;
-    return status;
-}
+/* A call that moves the instance to another state when the model accepts it. */
+#define GUARDED_TRANSITION(name, to)                                                  \
+    fmi2Status fmi2##name(fmi2Component c)                                            \
+    {                                                                                 \
+        Wrapper *w = enter(c, "fmi2" #name, ALLOWED_##name, REFUSE_IF_DEAD);          \
+        if (!w) return fmi2Error;                                                     \
+        begin_call(w);                                                                \
+        fmi2Status status = end_call(w, inner.name(w->inner));                        \
+        if (succeeded(status)) w->state = (to);                                       \
+        return status;                                                                \
+    }
+
+GUARDED_TRANSITION(EnterInitializationMode, S_INIT_MODE)
+GUARDED_TRANSITION(Terminate, S_TERMINATED)
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
@@ -439,16 +444,6 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         w->state = S_STEP_COMPLETE;
     else
         forget_shared(w);
-    return status;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c)
-{
-    Wrapper *w = enter(c, "fmi2Terminate", ALLOWED_Terminate, REFUSE_IF_DEAD);
-    if (!w) return fmi2Error;
-    begin_call(w);
-    fmi2Status status = end_call(w, inner.Terminate(w->inner));
-    if (succeeded(status)) w->state = S_TERMINATED;
     return status;
 }
 

@@ -97,6 +97,14 @@ static GuardState *state_find(fmi2FMUstate handle, int unlink)
     return found && found->magic == STATE_MAGIC ? found : NULL;
 }
 
+/* The handle a host passes in, if the FMU handed it out; NULL = refused (logged). */
+static GuardState *known_state(Wrapper *w, const char *function, fmi2FMUstate state)
+{
+    GuardState *s = state_find(state, 0);
+    if (!s) guard_error(w, function, "FMUstate is not a state of this FMU");
+    return s;
+}
+
 /* An existing handle the host passes in to be overwritten, or a new one; NULL = refused (logged). */
 static GuardState *target_state(Wrapper *w, const char *function, fmi2FMUstate *handle)
 {
@@ -152,11 +160,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     Wrapper *w = enter(c, "fmi2SetFMUstate", ALLOWED_SetFMUstate, FORWARD_IF_DEAD);
     if (!w) return fmi2Error;
-    GuardState *s = state_find(state, 0);
-    if (!s) {
-        guard_error(w, "fmi2SetFMUstate", "FMUstate is not a state of this FMU");
-        return fmi2Error;
-    }
+    GuardState *s = known_state(w, "fmi2SetFMUstate", state);
+    if (!s) return fmi2Error;
     if (!may_proceed(w, "fmi2SetFMUstate", REVIVE_IF_DEAD)) return fmi2Error;
     begin_call(w);
     fmi2Status status = end_call(w, inner.SetFMUstate(w->inner, s->inner));
@@ -194,11 +199,8 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
     Wrapper *w = enter(c, "fmi2SerializedFMUstateSize", ALLOWED_SerializedFMUstateSize, REFUSE_IF_DEAD);
     if (!w) return fmi2Error;
     REQUIRE(w, "fmi2SerializedFMUstateSize", size);
-    GuardState *s = state_find(state, 0);
-    if (!s) {
-        guard_error(w, "fmi2SerializedFMUstateSize", "FMUstate is not a state of this FMU");
-        return fmi2Error;
-    }
+    GuardState *s = known_state(w, "fmi2SerializedFMUstateSize", state);
+    if (!s) return fmi2Error;
     size_t model = 0;
     fmi2Status status = inner_serialized_size(w, s, &model);
     if (succeeded(status)) *size = SERIAL_HEADER + model;
@@ -210,11 +212,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
     Wrapper *w = enter(c, "fmi2SerializeFMUstate", ALLOWED_SerializeFMUstate, REFUSE_IF_DEAD);
     if (!w) return fmi2Error;
     REQUIRE(w, "fmi2SerializeFMUstate", bytes);
-    GuardState *s = state_find(state, 0);
-    if (!s) {
-        guard_error(w, "fmi2SerializeFMUstate", "FMUstate is not a state of this FMU");
-        return fmi2Error;
-    }
+    GuardState *s = known_state(w, "fmi2SerializeFMUstate", state);
+    if (!s) return fmi2Error;
     size_t model = 0;
     fmi2Status status = inner_serialized_size(w, s, &model);
     if (!succeeded(status)) return status;
