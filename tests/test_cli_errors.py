@@ -41,6 +41,14 @@ def assert_one_line(out, code=2, *fragments):
         assert re.search(fragment, lines[0]), lines[0]
 
 
+def zipped() -> bytes:
+    """A zip archive that holds no modelDescription.xml."""
+    target = io.BytesIO()
+    with zipfile.ZipFile(target, "w") as z:
+        z.writestr("readme.txt", "not an FMU")
+    return target.getvalue()
+
+
 def with_feedthrough(fmu: bytes) -> bytes:
     """The FMU with its Outputs' dependencies dropped: each output then depends on every
     input at the same instant (FMI 2.0, ModelStructure), as a direct-feedthrough block does."""
@@ -79,6 +87,7 @@ def archives(built_fmus, tmp_path_factory):
             b'startConnector="phi" endElement="Platform"', b'startConnector="y" endElement="Platform"')),
         "not_a_zip": rewritten(loop, root / "not_a_zip.ssp", "resources/ControlSum.fmu",
                                lambda b: b"this is not an FMU\n"),
+        "zip_not_fmu": rewritten(loop, root / "zip_not_fmu.ssp", "resources/ControlSum.fmu", lambda b: zipped()),
         "algebraic_loop": rewritten(pack_ssp(looped, built_fmus["Platform"].parent, root / "two_sums.ssp"),
                                     root / "algebraic.ssp", "resources/ControlSum.fmu", with_feedthrough),
     }
@@ -119,7 +128,8 @@ def test_bad_experiments_are_refused(archives, tmp_path, args, message):
     ("grams", r"Platform\.M_P: unit 'g' has no definition"),
     ("furlong", r"BaseMotion\.y: unit 'furlong' has no definition"),
     ("m_to_rad", r"BaseMotion\.y -> Platform\.phi: the units 'm' .* and 'rad' .* are different quantities"),
-    ("not_a_zip", r"component ControlSum: .*ControlSum\.fmu is not an FMU \(not a zip archive\)"),
+    ("not_a_zip", r"component ControlSum: resources/ControlSum\.fmu is not an FMU \(not a zip archive\)"),
+    ("zip_not_fmu", r"component ControlSum: resources/ControlSum\.fmu is not a valid FMU: .*modelDescription\.xml"),
     ("algebraic_loop", "algebraic loop through the direct-feedthrough instances ControlSum, ControlSum2"),
 ])
 def test_bad_systems_are_refused(archives, tmp_path, case, message):

@@ -252,23 +252,23 @@ class Execution:
 
     # -- set-up ---------------------------------------------------------------------------
     def _load(self, component, path: Path):
+        what = f"component {component.name}: {component.source}"   # as the SSD names it
         try:
             md = read_model_description(str(path))
             directory = extracted(path)
         except zipfile.BadZipFile:
-            raise UserInputError(f"component {component.name}: {path} is not an FMU (not a zip archive)") from None
+            raise UserInputError(f"{what} is not an FMU (not a zip archive)") from None
         except OSError:
-            raise
+            raise  # a full disk: the caller's one line
         except Exception as e:  # noqa: BLE001 - fmpy's errors for a broken modelDescription
-            raise UserInputError(f"component {component.name}: {path} is not a valid FMU: "
-                                 f"{' '.join(str(e).split())}") from None
+            raise UserInputError(f"{what} is not a valid FMU: {' '.join(str(e).split())}") from None
         if md.coSimulation is None:
-            raise UserInputError(f"component {component.name}: {path} is not a co-simulation FMU")
+            raise UserInputError(f"{what} is not a co-simulation FMU")
         try:
             fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier,
                             instanceName=component.name)
         except Exception as e:  # noqa: BLE001 - fmpy raises a bare Exception for a missing or bad library
-            raise UserInputError(f"component {component.name}: {path}: {e}") from None
+            raise UserInputError(f"{what}: {' '.join(str(e).split())}") from None
         inputs = {v.name for v in md.modelVariables if v.causality == "input"}
         # An output without declared dependencies depends on every input.
         feedthrough = set().union(*[inputs if u.dependencies is None else {d.name for d in u.dependencies}
