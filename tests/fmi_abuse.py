@@ -38,7 +38,13 @@ Requirements are "fail" (the standard requires an error: an OK or warning is a *
 "succeed" (a legal instantiation the FMU must not refuse: a valid file URI, the right GUID) or
 "free" (anything but a crash, a hang, a fatal or a status the standard does not allow for the
 function). Where the standard says nothing (a value outside min/max, a step at a time other
-than the last communication point, a bit-flipped FMU state) the call is "free".
+than the last communication point, a bit-flipped or overlong serialized state, a NULL or empty
+resource location, which hosts do pass) the call is "free". Read as invalid arguments: a NaN or
+negative tolerance, serialized bytes shorter than the FMU's own fmi2SerializedFMUstateSize, and
+bytes that are no serialized state (garbage, zeros, a pickle that would run code).
+
+Never sent, as undefined behaviour in C rather than a call an FMU can refuse: a NULL array with
+a non-zero length, and an instance or FMU state pointer after it was freed.
 
 Run as `python fmi_abuse.py worker` with a JSON job on stdin; `run_suite` does that.
 """
