@@ -425,8 +425,7 @@ def test_base_motion_beyond_the_platform_stroke_warns_once():
 def test_warnings_do_not_change_the_outputs():
     """The checks only read the inputs: a run that warns gives the same outputs as one that cannot."""
     quiet = VesselAdapter(lever_x=LEVER_X)
-    quiet._check_rates = lambda *args: None
-    quiet._stroke_warned = True
+    quiet._check_rates = quiet._check_stroke = lambda *args: None
     loud = VesselAdapter(lever_x=LEVER_X)
     for k in range(3000):
         inputs = (k * H, H, -0.05 * math.sin(6 * k * H), 0.01 * k * H, 0.3 * math.cos(6 * k * H), 0.0)

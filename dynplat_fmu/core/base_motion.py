@@ -669,8 +669,8 @@ class VesselAdapter:
         self._t_update = self._interval = math.nan
         self.time = math.nan
         self._rate_checks = (_RateCheck("down", "down_rate", "m/s"), _RateCheck("pitch", "pitch_rate", "rad/s"))
-        self._start: tuple[float, float] | None = None  # (y, phi) of the first step's output
-        self._stroke_warned = False
+        # (y, phi) of the first step's output, the reference of the stroke check; nan once it has warned
+        self._start: tuple[float, float] | None = None
         self.pending_warnings: list[str] = []
 
     def step(self, t: float, h: float, down: float, pitch: float,
@@ -714,7 +714,10 @@ class VesselAdapter:
             motion = Motion(*self._down.output(t_end), *self._pitch.output(t_end))
         else:
             motion = self._base_point(self._down.output(t_end), self._pitch.output(t_end))
-        if not self._stroke_warned:
+        start = self._start
+        # |change of l_i| <= |change of base joint i| <= |dy| + a |dphi|: the exact check only when that exceeds
+        # the stroke (inline, as this runs every step)
+        if start is None or abs(motion.y - start[0]) + _PLATFORM.a * abs(motion.phi - start[1]) > _PLATFORM.stroke:
             self._check_stroke(t_end, motion)
         return motion
 
@@ -737,12 +740,9 @@ class VesselAdapter:
             return
         dy, dphi = motion.y - self._start[0], motion.phi - self._start[1]
         p = _PLATFORM
-        # |change of l_i| <= |change of base joint i| <= |dy| + a |dphi|: the exact lengths only when that exceeds
-        if abs(dy) + p.a * abs(dphi) <= p.stroke:
-            return
         travel = max(abs(l - l0) for l, l0 in zip(lengths(0.0, 0.0, dy, dphi, p.R, p.a, p.h), _NOMINAL))
         if travel > p.stroke:
-            self._stroke_warned = True
+            self._start = (math.nan, math.nan)  # warned: the pre-test in step() is False from now on
             self.pending_warnings.append(
                 f"VesselAdapter: at t = {t:.3f} s the base has moved {dy:.4g} m in heave and {dphi:.4g} rad in pitch "
                 f"since the first step, which needs {travel:.4g} m of actuator travel to hold the platform still; "
