@@ -229,3 +229,33 @@ def test_constructor_validates_parameters():
         SystemIdentification(HatParameters(J_P=-1.0))
     with pytest.raises(ValueError, match="estimate_cutoff_hz|Hz"):
         SystemIdentification(sample_time=0.5)
+
+
+def test_the_step_range_is_refused_outside_and_changes_nothing():
+    """Too short for the 0.5 Hz high-pass (2 pi f h < 1e-5), or in RLS mode longer than
+    20 rls_memory (forgetting factor below e^-20, where the covariance update (P - g x P)/lambda
+    is cancellation noise, and lambda = 0 beyond 745 rls_memory would divide by zero): refused
+    naming the step, and the
+    block runs on unchanged; inside the range the outputs stay finite."""
+    import re
+
+    def drive(block, t0, h, n):
+        out = None
+        for k in range(n):
+            t = t0 + k * h
+            s = math.sin(W * t)
+            out = block.step(t, 45.0 + 3.0 * s, 45.0 + 3.0 * s, -W * W * 0.01 * s, -W * W * 0.01 * s,
+                             ALPHA0, ALPHA0, 0.0)
+        return out
+
+    for mode, refused in ((MODE_DIVISION, (1e-300, 1e-12, 3.1e-6)), (MODE_RLS, (3.1e-6, 40.1, 1e4, 1e300))):
+        block = SystemIdentification(HatParameters(), H, mode)
+        drive(block, 0.0, H, 3000)
+        before = pickle.dumps(block)
+        for h in refused:
+            with pytest.raises(ValueError, match=re.escape(f"step {h:g} s is ")):
+                block.set_sample_time(h)
+            assert pickle.dumps(block) == before
+        for h in (3.3e-6, 40.0):
+            block.set_sample_time(h)
+            assert all(math.isfinite(v) for v in drive(block, 2.0, h, 3))

@@ -58,7 +58,9 @@ seconds, independent of the step size). It updates only while |H x_ddot| > gate_
 regressor gate: without excitation nothing is learnt, and the covariance neither winds up nor
 forgets); the covariance starts at and is capped to P0 = 1/gate^2 (the weight of one sample
 at the gate amplitude). The estimate is the output (no further low-pass: the least squares
-already average). It starts at the hat value.
+already average). It starts at the hat value. The covariance update (P - g x P)/lambda
+cancels to about lambda relative to P, so lambda must stay >= e^-20 (~2e-9: P to ~1e-7):
+a step longer than RLS_MEMORY_STEPS x rls_memory is refused in this mode.
 
 valid (per axis, the output is the AND of both): the block is on, the accepted (gated)
 samples since switch-on add up to at least min_gated_time seconds, the last one is at most
@@ -103,6 +105,8 @@ MODE_RLS = 3
 _SIN_MIN = 0.1
 # Hz, corner of the light smoothing of the load estimate in the load-step detector.
 _LOAD_SMOOTHING_HZ = 50.0
+# The longest RLS step in units of rls_memory (module docstring, RLS).
+RLS_MEMORY_STEPS = 20.0
 
 
 def _band_filter(highpass_order, highpass_cutoff_hz, bandlimit_order, bandlimit_cutoff_hz, h):
@@ -307,10 +311,16 @@ class SystemIdentification:
         estimate low-passes restart settled on their last outputs; the RLS forgetting factor
         follows h. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff).
         The step range is h >= filters.smallest_step of the lowest cut-off (3.2e-6 s at the
-        default 0.5 Hz), with no upper bound; a shorter step raises ValueError and changes
+        default 0.5 Hz), with no upper bound but in MODE_RLS h <= RLS_MEMORY_STEPS x
+        rls_memory (40 s at the default 2 s); a step outside raises ValueError and changes
         nothing."""
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
+        if self.mode == MODE_RLS and h > RLS_MEMORY_STEPS * self.rls_memory:
+            raise ValueError(f"step {h:g} s is above the longest step the recursive least squares supports, "
+                             f"{RLS_MEMORY_STEPS * self.rls_memory:g} s = {RLS_MEMORY_STEPS:g} rls_memory: its "
+                             f"forgetting factor exp(-h/rls_memory) must stay >= e^-{RLS_MEMORY_STEPS:g} for an "
+                             "accurate covariance update")
         filters = [_band_filter(*self._band, h) for _ in range(4)]
         lowpasses = [butterworth(self.estimate_order, self.estimate_cutoff_hz, h,
                                  what="SystemIdentification estimate low-pass") for _ in range(2)]

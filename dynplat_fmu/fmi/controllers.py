@@ -11,7 +11,8 @@ Step range, per block (each accepts any longer step, lowering a filter cut-off a
 Nyquist frequency with a warning): a block with a digital filter refuses a step shorter than
 its filters' conditioning allows, 2 pi f_c h >= 1e-5 (core.filters.check_step): the
 EquilibriumPoint 1.6e-6 s at its default 1 Hz, the DriftCompensation 1.6e-7 s at 10 Hz (none
-without L_E), the SystemIdentification 3.2e-6 s at 0.5 Hz; the BaseEstimator also caps its
+without L_E), the SystemIdentification 3.2e-6 s at 0.5 Hz (and in its RLS mode at most
+20 rls_memory, 40 s, for an accurate covariance update); the BaseEstimator also caps its
 sample buffers (core.estimator, 8.0e-5 s for its default lag-corrected method). The
 Feedforward and the ControlSum take any h > 0. A refused step is an fmi2Error whose message
 gives the smallest step and why, and it changes nothing: the next step of a valid size runs.
@@ -39,6 +40,7 @@ _OMEGA_MIN = 0.05             # BaseEstimator: pi/omega_min = 63 s fills 94 000 
 _CORNER_MIN = 0.05            # broadband corner, rad/s: corner h = 3.3e-5; its start-up decays over ~20 s
 _ANTIALIAS_CUTOFF_MIN = 1.0   # the modelled sensor filter (the Platform's own bound)
 _ORDER_MAX = 8
+_RLS_MEMORY_MIN = 0.01        # s: 20 rls_memory = 0.2 s still far above the design step
 _LEAD_STEPS_MAX = 10.0        # constant-acceleration extrapolation holds only for leads short against a period
 
 _HAT = HatParameters()
@@ -318,7 +320,8 @@ class SystemIdentificationSlave(ControllerSlave):
         parameter("gate_force", 0.5, "N", "least filtered generalised force for an update"),
         parameter("gate_theta_ddot", 0.2, "rad/s2", "least filtered pitch acceleration for an update"),
         parameter("gate_torque", 0.05, "N.m", "least filtered generalised torque for an update"),
-        parameter("rls_memory", 2.0, "s", "forgetting time constant of the recursive least squares"),
+        parameter("rls_memory", 2.0, "s", "forgetting time constant of the recursive least squares",
+                  min=_RLS_MEMORY_MIN),
         parameter("step_force", 3.0, "N", "static load jump treated as a payload change (0: off)", min=0.0),
         parameter("step_torque", 0.5, "N.m", "static torque jump treated as a payload change (0: off)", min=0.0),
     )
