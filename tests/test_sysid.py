@@ -235,8 +235,7 @@ def test_the_step_range_is_refused_outside_and_changes_nothing():
     """Too short for the 0.5 Hz high-pass (2 pi f h < 1e-5), or in RLS mode longer than
     20 rls_memory (forgetting factor below e^-20, where the covariance update (P - g x P)/lambda
     is cancellation noise, and lambda = 0 beyond 745 rls_memory would divide by zero): refused
-    naming the step, and the
-    block runs on unchanged; inside the range the outputs stay finite."""
+    naming the step, and the block runs on unchanged; inside the range the outputs stay finite."""
     import re
 
     def drive(block, t0, h, n):
