@@ -378,8 +378,9 @@ class DynplatSlave(Fmi2Slave):
         self._write_shared()
 
     # pythonfmu calls these two on the class (no instance to log to), and a raise there would
-    # end the instance with fmi2Fatal: bytes that are refused decode to a _RefusedState, which
-    # fmi2SetFMUstate reports as fmi2Error.
+    # end the instance with fmi2Fatal. The guard has already refused bytes that fail its own
+    # header (length, CRC-32, GUID); what this model refuses beyond that (bytes crafted to pass
+    # it) decodes to a _RefusedState, which fmi2SetFMUstate reports as fmi2Error.
     @classmethod
     def _fmu_state_to_bytes(cls, state) -> bytes:
         if type(state) is _RefusedState:
