@@ -21,7 +21,7 @@ from pythonfmu.enums import Fmi2Status
 
 from dynplat_fmu.fmi import fmu_state
 from dynplat_fmu.fmi.controllers import ControlSumSlave
-from fmi_host import ERROR, FATAL, OK, start
+from fmi_host import ERROR, FATAL, start
 
 H = 1 / 1500
 
