@@ -108,5 +108,35 @@ def test_the_refused_steps_are_the_documented_ranges(model, built_fmus, unpacked
     assert refused == {h: REFUSED[model](h) for h in STEPS}
 
 
+MY_MODELS = ("Platform", "BaseEstimator", "Feedforward", "EquilibriumPoint", "DriftCompensation",
+             "SystemIdentification", "ControlSum")
+
+
+@pytest.mark.parametrize("model", MY_MODELS)
+def test_a_parameter_outside_its_declared_range_is_refused(model, hosts):
+    """Every declared min/max is one the FMU enforces: a value beyond it gives fmi2Error
+    naming the parameter (FMI 2.0 §2.2.7: values outside [min, max] are not allowed), and the
+    instance still initialises and steps with its defaults. Covers `--set
+    Platform.n_substeps=100000000`, which hung the CLI."""
+    host = hosts(model)
+    md = host.model_description
+    bounded = [v for v in md.modelVariables if v.causality == "parameter" and (v.min is not None or v.max is not None)]
+    assert bounded
+    for v in bounded:
+        setter = "setInteger" if v.type == "Integer" else "setReal"
+        for bound, outside in ((v.min, lambda b: b - max(1.0, abs(b))), (v.max, lambda b: b + max(1.0, abs(b)))):
+            if bound is None:
+                continue
+            value = outside(float(bound))
+            host.clear()
+            assert host.status(setter, [v.valueReference], [int(value) if v.type == "Integer" else value]) == ERROR
+            assert any(v.name in m for s, _, m in host.messages if s >= ERROR), (v.name, host.messages)
+    if model == "Platform":
+        n_substeps = next(v for v in bounded if v.name == "n_substeps")
+        assert host.status("setInteger", [n_substeps.valueReference], [100_000_000]) == ERROR
+    host.initialize()
+    assert host.status("doStep", 0.0, NORMAL_STEP) == OK
+
+
 if __name__ == "__main__":
     _worker(sys.argv[1], sys.argv[2])
