@@ -466,3 +466,23 @@ def test_setup_experiment_refuses_a_start_time_that_is_not_finite(hosts, start_t
     host = hosts("ControlSum")
     assert host.status("setupExperiment", None, start_time) == ERROR
     assert errors_naming(host, "start time")
+
+
+def test_an_arithmetic_failure_in_a_core_is_fmi2_error_not_fatal(hosts):
+    """The abuse suite's two Fatals: a step from t = -1e300 overflows the VesselAdapter's exp(),
+    a V_max of 5e-324 makes ControlSum's DAC step 0. FMI 2.0: a refused call is fmi2Error with a
+    message; fmi2Fatal would end every instance of the FMU."""
+    adapter = hosts("VesselAdapter")
+    adapter.initialize()
+    assert adapter.status("doStep", -1e300, 0.0123) == ERROR
+    assert any("refused" in m for s, _, m in adapter.messages if s == ERROR)
+    assert adapter.status("doStep", 0.0, 1 / 1500) == OK
+
+    control = hosts("ControlSum")
+    v_max, = vr(control, "V_max")
+    control.fmu.setReal([v_max], [5e-324])
+    control.fmu.setupExperiment(startTime=0.0)
+    control.fmu.enterInitializationMode()
+    assert control.status("exitInitializationMode") == ERROR
+    control.fmu.setReal([v_max], [24.0])  # still in initialisation: corrected and accepted
+    assert control.status("exitInitializationMode") == OK

@@ -158,7 +158,7 @@ class DynplatSlave(Fmi2Slave):
         if any(0 <= vr < len(ports) and ports[vr].causality == "output" for vr in vrs):
             try:
                 self._compute_initial_outputs()
-            except ValueError:
+            except _REFUSALS:
                 pass
 
     def exit_initialization_mode(self):
@@ -167,8 +167,8 @@ class DynplatSlave(Fmi2Slave):
             return
         try:
             self._compute_initial_outputs()
-        except ValueError as e:
-            self._error(f"initialisation refused: {e}")
+        except _REFUSALS as e:
+            self._error(f"initialisation refused: {_reason(e)}")
             return
         self._phase = _STEPPING
         self._share()
@@ -189,8 +189,8 @@ class DynplatSlave(Fmi2Slave):
             inputs = self._values[self._inputs]
         try:
             outputs = self.advance(current_time, step_size, inputs)
-        except ValueError as e:
-            self._error(f"step at t = {current_time} refused: {e}")
+        except _REFUSALS as e:
+            self._error(f"step at t = {current_time} refused: {_reason(e)}")
             return True
         if not math.isfinite(sum(outputs)):  # some output is not finite (or the sum overflowed): find it
             for port, value in zip(self.OUTPUTS, outputs):
@@ -424,6 +424,17 @@ class _RefusedState:
 
     def __init__(self, reason: str, data: bytes):
         self.reason, self.data = reason, data
+
+
+# What a core raises for values it cannot work with: ValueError for what it checks, ArithmeticError
+# (overflow, division by zero) for extremes nobody foresaw, e.g. a step from t = -1e300. Either is
+# reported as fmi2Error naming the call; raised through pythonfmu it would be fmi2Fatal and end
+# the instance.
+_REFUSALS = (ValueError, ArithmeticError)
+
+
+def _reason(error: Exception) -> str:
+    return str(error) if isinstance(error, ValueError) else f"{type(error).__name__} ({error}) in the model"
 
 
 class _SharedStore:
