@@ -272,7 +272,7 @@ def test_the_work_per_step_is_capped_and_a_longer_step_changes_nothing():
     """At most MAX_SUBSTEPS RK4 steps per communication step: a step that would need more
     (a 1e9 s step, or 1e300 s) is refused before the state moves; n_substeps and max_substep
     are refused outside their declared ranges."""
-    from dynplat_fmu.core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS
+    from dynplat_fmu.core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS, N_SUBSTEPS_RANGE
     model = PlatformModel(P, x0=0.001)
     h_max = MAX_SUBSTEPS / 3000.0
     for h in (1.001 * h_max, 1e9, 1e300):
@@ -280,7 +280,7 @@ def test_the_work_per_step_is_capped_and_a_longer_step_changes_nothing():
             model.step(h, 0.9, 0.9, REST)
         assert model.state == [0.001, 0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="n_substeps"):
-        PlatformModel(P, n_substeps=MAX_SUBSTEPS + 1)
+        PlatformModel(P, n_substeps=N_SUBSTEPS_RANGE[1] + 1)
     for max_substep in (0.5 * MAX_SUBSTEP_RANGE[0], 2.0 * MAX_SUBSTEP_RANGE[1], math.nan):
         with pytest.raises(ValueError, match="max_substep"):
             PlatformModel(P, max_substep=max_substep)

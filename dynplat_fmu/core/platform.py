@@ -34,10 +34,12 @@ from .parameters import PlatformParameters
 
 # The most RK4 steps one communication step may take: the bound on work per step.
 MAX_SUBSTEPS = 100_000
-# The range of max_substep, s: from the shortest that still keeps the 1/1500 s step within
-# MAX_SUBSTEPS (with room) to 0.01 s, beyond which RK4 is unstable for any plant whose
+# The ranges of n_substeps and max_substep (s). Below 1e-6 s (1000 substeps of the 1/1500 s
+# step) RK4's local error for the 1.2 ms time constants, ~(dt/tau)^5/120 < 1e-18, is below
+# rounding: more substeps only cost time. Above 0.01 s RK4 is unstable for any plant whose
 # back-e.m.f. damping rate exceeds 280 1/s (Table 1: 817 1/s, stable to 3.4 ms).
-MAX_SUBSTEP_RANGE = (1e-7, 0.01)
+N_SUBSTEPS_RANGE = (1, 1000)
+MAX_SUBSTEP_RANGE = (1e-6, 0.01)
 
 
 class PlantSignals:
@@ -54,7 +56,7 @@ class PlatformModel:
     Args:
         params: plant parameters (validated here).
         x0, theta0, x_dot0, theta_dot0: initial state, m, rad, m/s, rad/s.
-        n_substeps: least number of RK4 steps per communication step, 1..MAX_SUBSTEPS.
+        n_substeps: least number of RK4 steps per communication step, within N_SUBSTEPS_RANGE.
         hold_base: hold the base motion over the step instead of extrapolating it.
         max_substep: longest RK4 step, s (default 1/3000: two per 1/1500 s step), within
             MAX_SUBSTEP_RANGE.
@@ -63,9 +65,9 @@ class PlatformModel:
     def __init__(self, params: PlatformParameters, x0=0.0, theta0=0.0, x_dot0=0.0, theta_dot0=0.0,
                  n_substeps: int = 2, hold_base: bool = False, max_substep: float = 1.0 / 3000.0):
         params.validate()
-        if not 1 <= n_substeps <= MAX_SUBSTEPS:
-            raise ValueError(f"parameter n_substeps = {n_substeps} must lie in 1..{MAX_SUBSTEPS} "
-                             "(the cap on RK4 steps per communication step)")
+        lo, hi = N_SUBSTEPS_RANGE
+        if not lo <= n_substeps <= hi:
+            raise ValueError(f"parameter n_substeps = {n_substeps} must lie in {lo}..{hi}")
         lo, hi = MAX_SUBSTEP_RANGE
         if not lo <= max_substep <= hi:
             raise ValueError(f"parameter max_substep = {max_substep} must lie in [{lo:g}, {hi:g}] s")

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 from ..core.parameters import PlatformParameters
-from ..core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS, PlatformModel
+from ..core.platform import MAX_SUBSTEP_RANGE, N_SUBSTEPS_RANGE, PlatformModel
 from ..core.sensors import CHANNELS, COMBINATIONS, Instrumentation, SensorSettings
 from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter
 from .slave import DynplatSlave, changed_step
@@ -96,8 +96,8 @@ class PlatformSlave(DynplatSlave):
         parameter("theta0", 0.0, "rad", "initial platform pitch"),
         parameter("x_dot0", 0.0, "m/s", "initial platform heave velocity"),
         parameter("theta_dot0", 0.0, "rad/s", "initial platform pitch rate"),
-        parameter("n_substeps", 2, "1", "least number of RK4 steps per communication step", type=INTEGER, min=1,
-                  max=MAX_SUBSTEPS),
+        parameter("n_substeps", 2, "1", "least number of RK4 steps per communication step", type=INTEGER,
+                  min=N_SUBSTEPS_RANGE[0], max=N_SUBSTEPS_RANGE[1]),
         parameter("max_substep", 1.0 / 3000.0, "s", "longest RK4 step (a long communication step gets more "
                   "substeps)", min=MAX_SUBSTEP_RANGE[0], max=MAX_SUBSTEP_RANGE[1]),
         parameter("hold_base", False, "1", "hold the base motion over a step instead of extrapolating it "
