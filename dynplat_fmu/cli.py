@@ -1,5 +1,6 @@
 """The `dynplat` command line. User mistakes (and a result that cannot be written) print one
-line and exit 2, never a traceback; a simulation an FMU refused prints one line naming
+line and exit 2, never a traceback, and so does a parameter or start value an FMU refuses
+while the system is set up; a simulation an FMU refused later prints one line naming
 instance, variable and time and exits 1; SIGINT or SIGTERM during a run prints one line and
 exits 128 + the signal number (130, 143). A run that does not complete leaves an earlier
 result file as it was and keeps its rows in <name>.partial.csv."""
@@ -272,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"dynplat {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     except SimulationError as e:
+        if e.in_setup:  # an FMU refused a parameter or start value given to it: the user's to correct
+            print(f"dynplat {args.command}: error: {e}", file=sys.stderr)
+            return 2
         kept = f"; the rows computed before are in {e.partial}" if e.partial else ""
         print(f"dynplat {args.command}: simulation failed: {e}{kept}", file=sys.stderr)
         return 1

@@ -116,6 +116,9 @@ SHORT = ("--stop-time", "0.05", "--no-progress")
     ((*SHORT, "--real-time", "0"), "real-time factor must be a positive finite number"),
     ((*SHORT, "--real-time", "nan"), "real-time factor must be a positive finite number"),
     ((*SHORT, "--decimation", "2", "--output-interval", "0.002"), "not allowed with argument"),
+    # values the FMU itself refuses while the system is set up (its declared range, its checks)
+    ((*SHORT, "--set", "Platform.n_substeps=100000000"), "n_substeps = 100000000 is above its maximum"),
+    ((*SHORT, "--set", "Platform.M_P=-1"), "M_P = -1.0 must be > 0"),
 ])
 def test_bad_experiments_are_refused(archives, tmp_path, args, message):
     result = tmp_path / "r.csv"

@@ -96,6 +96,7 @@ class SimulationError(Exception):
     """An FMU refused a call: names the instance, the variable (if any) and the time."""
 
     partial: Path | None = None   # set by simulate(): the file holding the rows computed before
+    in_setup = False              # refused while instantiating or initialising: the values given are wrong
 
     def __init__(self, instance: str, time: float, what: str, message: str = "", variable: str | None = None):
         self.instance, self.time, self.variable = instance, time, variable
@@ -416,6 +417,13 @@ class Execution:
                                   self.messages.take(inst.name), variable)
 
     def initialize(self, order: list[str]):
+        try:
+            self._initialize(order)
+        except SimulationError as e:
+            e.in_setup = True
+            raise
+
+    def _initialize(self, order: list[str]):
         t0, stop = self.system.start_time, self.system.stop_time
         for inst in self.instances.values():
             try:
