@@ -1,7 +1,6 @@
 """Base-motion sources and the vendor-vessel adapter, checked from first principles."""
 import copy
 import math
-import time
 
 import numpy as np
 import pytest
@@ -173,13 +172,9 @@ def test_sea_scenario_peak_near_6_rad_s_and_statistics_match_targets():
     assert_derivatives_consistent(sea, np.linspace(0.0, 20.0, 41), delta=2e-5)
 
 
-def test_sea_evaluate_is_cheap_and_returns_floats():
-    sea = IrregularSea()
-    assert all(type(v) is float for v in sea.evaluate(1.0))
-    start = time.perf_counter()
-    for k in range(2000):
-        sea.evaluate(k / 1500.0)
-    assert (time.perf_counter() - start) / 2000 < 100e-6  # ~6 us here; 1.5 kHz budget
+def test_sea_evaluate_returns_floats():
+    # plain floats, not numpy scalars: the FMU hands them to pythonfmu (its cost is benchmarks/fmu_step.py's)
+    assert all(type(v) is float for v in IrregularSea().evaluate(1.0))
 
 
 # --------------------------------------------------------------------------- CSV
