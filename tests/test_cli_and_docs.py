@@ -54,7 +54,8 @@ def test_simulate_metrics_and_plot_from_the_command_line(built_fmus, tmp_path):
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
     out = run_cli("simulate", str(ssp), "--set", "Platform.M_P=-1", "--stop-time", "0.1", "--output-file",
                   str(tmp_path / "bad.csv"))
-    assert out.returncode == 1 and "M_P" in out.stderr and "Traceback" not in out.stderr
+    # the Platform refuses the mass at initialisation: the user's value, so exit 2
+    assert out.returncode == 2 and "M_P" in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
 
 
