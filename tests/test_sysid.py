@@ -22,12 +22,14 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import warnings
 
 import numpy as np
 import pytest
 
 from dynplat_fmu.core.base_motion import SineMotion
 from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.filters import CutoffLoweredWarning
 from dynplat_fmu.core.kinematics import interior_angles, jacobian
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
@@ -256,5 +258,7 @@ def test_the_step_range_is_refused_outside_and_changes_nothing():
                 block.set_sample_time(h)
             assert pickle.dumps(block) == before
         for h in (3.3e-6, 40.0):
-            block.set_sample_time(h)
+            with warnings.catch_warnings():  # at 40 s the cut-offs are lowered below Nyquist, as designed
+                warnings.simplefilter("ignore", CutoffLoweredWarning)
+                block.set_sample_time(h)
             assert all(math.isfinite(v) for v in drive(block, 2.0, h, 3))
