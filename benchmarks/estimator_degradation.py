@@ -85,7 +85,7 @@ def measured(acceleration, noise_rms, ideal, seed=1):
 
 
 def run(method, parameters, heave_acc, pitch_acc):
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     out = np.empty((heave_acc.size, 2))
     start = time.perf_counter()
     for k, (a, b) in enumerate(zip(heave_acc.tolist(), pitch_acc.tolist())):

@@ -53,7 +53,7 @@ VARIANTS = [  # label, method, parameters
 def measured_accelerations(sea, t, seed):
     """(y_ddot_m, phi_ddot_m) through the rig's instrumentation, and the true y, y_dot, phi, phi_dot."""
     p = PlatformParameters()
-    sensors = Instrumentation(MODE_RIG, H, seed, p.R, p.a, SensorSettings())
+    sensors = Instrumentation(mode=MODE_RIG, sample_time=H, seed=seed, R=p.R, a=p.a, settings=SensorSettings())
     index = {name: k for k, name in enumerate(CHANNELS)}
     nominal = [0.0] * len(CHANNELS)
     nominal[index["alpha1"]] = nominal[index["alpha2"]] = 1.46
@@ -76,7 +76,7 @@ def measured_accelerations(sea, t, seed):
 
 
 def run(method, parameters, heave, pitch):
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     out = np.empty((heave.size, 4))
     start = time.perf_counter()
     for k, (a, b) in enumerate(zip(heave.tolist(), pitch.tolist())):

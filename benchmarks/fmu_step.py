@@ -39,7 +39,7 @@ def per_step(run, steps):
 
 
 def core(n_substeps, steps):
-    model = PlatformModel(PlatformParameters(), n_substeps=n_substeps, max_substep=H / n_substeps)
+    model = PlatformModel(params=PlatformParameters(), n_substeps=n_substeps, max_substep=H / n_substeps)
 
     def run(n):
         for k in range(n):

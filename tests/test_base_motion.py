@@ -45,7 +45,8 @@ def test_sine_defaults_are_10_mm_and_2_deg_at_6_rad_s():
 
 
 def test_sine_phase_and_derivatives():
-    motion = SineMotion(0.02, 3.0, 0.7, 0.01, 5.0, -1.1)
+    motion = SineMotion(heave_amplitude=0.02, heave_omega=3.0, heave_phase=0.7, pitch_amplitude=0.01,
+                        pitch_omega=5.0, pitch_phase=-1.1)
     assert motion.evaluate(0.5).y == pytest.approx(0.02 * math.sin(1.5 + 0.7))
     assert motion.evaluate(0.5).phi == pytest.approx(0.01 * math.sin(2.5 - 1.1))
     assert_derivatives_consistent(motion, np.linspace(0.0, 3.0, 31))
@@ -442,7 +443,7 @@ def serialized(source):
 
 def test_sources_survive_deepcopy_and_serialization(tmp_path):
     path = write_csv(tmp_path / "s.csv", ["time", "y"], [(0, 0), (1, 0.1), (2, 0.0)])
-    for source in (SineMotion(), SumOfSines("0.01:6"), IrregularSea(), CsvMotion(path)):
+    for source in (SineMotion(), SumOfSines(heave="0.01:6"), IrregularSea(), CsvMotion(path)):
         for clone in (copy.deepcopy(source), serialized(source)):
             assert clone.evaluate(0.77) == source.evaluate(0.77)
     adapter = VesselAdapter(lever_x=2.0)

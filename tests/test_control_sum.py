@@ -51,7 +51,7 @@ def test_dac_levels_rounding_and_clipping():
 
 def test_dac_matches_the_platform_instrumentation_and_is_idempotent():
     cs = ControlSum(dac=True)
-    rig = Instrumentation(1, 1.0 / 1500.0, 0, 0.2, 0.25)
+    rig = Instrumentation(mode=1, sample_time=1.0 / 1500.0, seed=0, R=0.2, a=0.25)
     rng = random.Random(3)
     for _ in range(2000):
         a, b = rng.uniform(-23.9, 23.9), rng.uniform(-1.0, 1.0)

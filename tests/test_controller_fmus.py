@@ -33,16 +33,19 @@ def signals(k):
 
 CASES = {
     "BaseEstimator": (("y_ddot_m", "phi_ddot_m"),
-                      lambda t_on: BaseEstimatorBlock("lag_corrected", H, 6.0, t_on, antialias_cutoff_hz=200.0)),
+                      lambda t_on: BaseEstimatorBlock(method="lag_corrected", sample_time=H, omega_initial=6.0, t_on=t_on,
+                                                      antialias_cutoff_hz=200.0)),
     "Feedforward": (("y", "y_dot", "y_ddot", "phi", "phi_dot", "phi_ddot", "alpha1", "alpha2"),
-                    lambda t_on: Feedforward(HatParameters(), H, 0.5, t_on)),
+                    lambda t_on: Feedforward(hats=HatParameters(), sample_time=H, lead_steps=0.5, t_on=t_on)),
     "EquilibriumPoint": (("F1", "F2", "x_ddot_m", "theta_ddot_m", "alpha1", "alpha2"),
-                         lambda t_on: EquilibriumPoint(HatParameters(), H, 1, 2, 1.0, t_on)),
+                         lambda t_on: EquilibriumPoint(hats=HatParameters(), sample_time=H, mode=1, filter_order=2,
+                                                       cutoff_hz=1.0, t_on=t_on)),
     "DriftCompensation": (("E_x", "E_theta", "y_est", "phi_est", "alpha1", "alpha2", "M_P_est", "J_P_est"),
-                          lambda t_on: DriftCompensation(HatParameters(), H, t_on=t_on)),
+                          lambda t_on: DriftCompensation(hats=HatParameters(), sample_time=H, t_on=t_on)),
     "SystemIdentification": (("F1", "F2", "x_ddot_m", "theta_ddot_m", "alpha1", "alpha2", "theta"),
-                             lambda t_on: SystemIdentification(HatParameters(), H, t_on=t_on)),
-    "ControlSum": (("C_C1", "C_C2", "C_FFW1", "C_FFW2", "C_E1", "C_E2"), lambda t_on: ControlSum(24.0, False, 12, t_on)),
+                             lambda t_on: SystemIdentification(hats=HatParameters(), sample_time=H, t_on=t_on)),
+    "ControlSum": (("C_C1", "C_C2", "C_FFW1", "C_FFW2", "C_E1", "C_E2"),
+                   lambda t_on: ControlSum(V_max=24.0, dac=False, dac_bits=12, t_on=t_on)),
 }
 
 

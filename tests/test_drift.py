@@ -89,7 +89,7 @@ def linear_response(a, G_P, G_I, x0, t):
 def run(drift, duration, x0=0.0, theta0=0.0, static=V_STATIC, base_motion=None, feedforward=None,
         y_star="true", params=P):
     """Close the loop with ideal sensors: E = X - Y from the plant state and the base."""
-    plant = PlatformModel(params, x0=x0, theta0=theta0)
+    plant = PlatformModel(params=params, x0=x0, theta0=theta0)
     V1 = V2 = static
     rows = []
     for k in range(int(round(duration / H))):

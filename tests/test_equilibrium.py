@@ -54,7 +54,7 @@ LAG = math.sqrt(2.0) / (2 * math.pi * 1.0)           # s, default 2nd order 1 Hz
 def closed_loop(block, duration, payload_at=None, accel_offset=0.0):
     """Heave x(t) (m) of the plant driven by the block's C_E (None: V = 0); the block sees the
     heave acceleration accel_offset (m/s^2) high, as from a biased accelerometer."""
-    plant = PlatformModel(P)
+    plant = PlatformModel(params=P)
     n = int(round(duration / H))
     x = np.empty(n)
     V1 = V2 = 0.0
@@ -103,7 +103,7 @@ def test_gravity_sink_is_removed_and_a_payload_step_absorbed(mode):
 def test_a_force_gain_error_leaves_the_predicted_drift(factor):
     hats = HatParameters().scaled(factor)
     gain = (P.K_B * P.K_T / P.R_T) * (hats.R_T / (hats.K_T * hats.K_B))  # = 1/factor
-    t, x = closed_loop(EquilibriumPoint(hats), 4.0)
+    t, x = closed_loop(EquilibriumPoint(hats=hats), 4.0)
     assert rate(t, x, 1.5, 4.0) == pytest.approx((gain - 1.0) * V_SINK, rel=0.03)
     assert abs(rate(t, x, 1.5, 4.0)) < 1e-3  # 5 % hats still meet the 1 mm/s of fig10
 
@@ -113,8 +113,8 @@ def test_a_force_gain_error_leaves_the_predicted_drift(factor):
 def test_active_force_drift_is_set_by_the_force_gain_not_the_mass_estimate(gain_factor, mass_factor):
     gain_hats = HatParameters().scaled(gain_factor, ["R_T", "K_T", "K_B"])
     both = HatParameters().scaled(gain_factor, ["R_T", "K_T", "K_B"]).scaled(mass_factor, ["M_P", "J_P"])
-    t1, x1 = closed_loop(EquilibriumPoint(gain_hats, mode=1), 4.0)
-    t2, x2 = closed_loop(EquilibriumPoint(both, mode=2), 4.0)
+    t1, x1 = closed_loop(EquilibriumPoint(hats=gain_hats, mode=1), 4.0)
+    t2, x2 = closed_loop(EquilibriumPoint(hats=both, mode=2), 4.0)
     drift1, drift2 = rate(t1, x1, 1.5, 4.0), rate(t2, x2, 1.5, 4.0)
     expected = (1.0 / gain_factor - 1.0) * V_SINK
     assert drift1 == pytest.approx(expected, rel=0.03, abs=1e-6)
@@ -128,8 +128,8 @@ def test_an_accelerometer_offset_drifts_the_active_force_law_and_not_mode_1(offs
     # Per actuator, quasi-static: F = M g/(2 n_z) = g (F - M_hat b/(2 n_z)) - c_v n_z x_dot.
     expected1 = (gain - 1.0) * P.M_P * P.g / (2 * N_Z ** 2 * C_V)
     expected2 = ((gain - 1.0) * P.M_P * P.g - gain * hats.M_P * offset) / (2 * N_Z ** 2 * C_V)
-    t1, x1 = closed_loop(EquilibriumPoint(hats, mode=1), 4.0, accel_offset=offset)
-    t2, x2 = closed_loop(EquilibriumPoint(hats, mode=2), 4.0, accel_offset=offset)
+    t1, x1 = closed_loop(EquilibriumPoint(hats=hats, mode=1), 4.0, accel_offset=offset)
+    t2, x2 = closed_loop(EquilibriumPoint(hats=hats, mode=2), 4.0, accel_offset=offset)
     assert rate(t1, x1, 1.5, 4.0) == pytest.approx(expected1, rel=0.02)
     assert rate(t2, x2, 1.5, 4.0) == pytest.approx(expected2, rel=0.02)
     # An upward offset adds to the sink, a downward one takes from it.
@@ -142,9 +142,11 @@ def test_an_accelerometer_offset_drifts_the_active_force_law_and_not_mode_1(offs
 def test_the_rig_platform_accelerometer_offset_shifts_the_heave_acceleration_only():
     offset, R, a = 0.49, 0.2, 0.25
     true = [0.001, 0.002, 0.3, -0.1, 0.05, 0.07, 45.0, 46.0, 0.6, 0.61, 1.46, 1.46, 0.45, 0.45]
-    rig = Instrumentation(MODE_RIG, H, 1, R, a, SensorSettings(offset_accel_platform=offset, noise_scale=0.0))
-    plain = Instrumentation(MODE_RIG, H, 1, R, a, SensorSettings(noise_scale=0.0))
-    ideal = Instrumentation(MODE_IDEAL, H, 1, R, a, SensorSettings(offset_accel_platform=offset))
+    rig = Instrumentation(mode=MODE_RIG, sample_time=H, seed=1, R=R, a=a,
+                          settings=SensorSettings(offset_accel_platform=offset, noise_scale=0.0))
+    plain = Instrumentation(mode=MODE_RIG, sample_time=H, seed=1, R=R, a=a, settings=SensorSettings(noise_scale=0.0))
+    ideal = Instrumentation(mode=MODE_IDEAL, sample_time=H, seed=1, R=R, a=a,
+                            settings=SensorSettings(offset_accel_platform=offset))
     for _ in range(3000):   # constant inputs: the filters stay settled
         biased, unbiased, exact = rig.measure(true), plain.measure(true), ideal.measure(true)
     lsb = 20.0 / 2 ** 12
@@ -162,7 +164,7 @@ def test_the_rig_platform_accelerometer_offset_shifts_the_heave_acceleration_onl
 
 def test_steady_output_is_the_force_times_volts_per_newton():
     hats = HatParameters().scaled(1.1, ["R_T"])
-    block = EquilibriumPoint(hats)
+    block = EquilibriumPoint(hats=hats)
     for k in range(int(round(8.0 / H))):
         C1, C2 = block.step(k * H, 45.0, -12.5)
     assert C1 == pytest.approx(45.0 * hats.R_T / (hats.K_T * hats.K_B), rel=1e-9)
@@ -174,7 +176,7 @@ def test_active_force_subtracts_the_inertial_force_through_A():
     alpha1, alpha2 = 1.40, 1.52
     x_ddot, theta_ddot = 0.7, -2.0
     F = (45.0, 46.0)
-    mode1, mode2 = EquilibriumPoint(hats, mode=1), EquilibriumPoint(hats, mode=2)
+    mode1, mode2 = EquilibriumPoint(hats=hats, mode=1), EquilibriumPoint(hats=hats, mode=2)
     for k in range(int(round(8.0 / H))):
         c1 = mode1.step(k * H, *F)
         c2 = mode2.step(k * H, *F, x_ddot, theta_ddot, alpha1, alpha2)
@@ -190,7 +192,7 @@ def test_active_force_subtracts_the_inertial_force_through_A():
     assert J_rest[0] == pytest.approx((s1, -hats.R * s1), rel=1e-12)
     assert J_rest[1] == pytest.approx((s2, hats.R * s2), rel=1e-12)
     # Without angle inputs mode 2 uses the rest angles of its geometry.
-    no_angles, rest_angles = EquilibriumPoint(hats, mode=2), EquilibriumPoint(hats, mode=2)
+    no_angles, rest_angles = EquilibriumPoint(hats=hats, mode=2), EquilibriumPoint(hats=hats, mode=2)
     assert no_angles.step(0.0, 40.0, 41.0, 0.3, 0.2) == \
         rest_angles.step(0.0, 40.0, 41.0, 0.3, 0.2, *hats.rest_angles())
 
@@ -263,9 +265,9 @@ def test_parameters_are_validated():
     with pytest.raises(ValueError, match="cutoff_hz = 800.0 Hz must lie in"):
         EquilibriumPoint(cutoff_hz=800.0)
     with pytest.raises(ValueError, match="R_T"):
-        EquilibriumPoint(HatParameters(R_T=0.0))
+        EquilibriumPoint(hats=HatParameters(R_T=0.0))
     with pytest.raises(ValueError, match="M_P"):
-        EquilibriumPoint(HatParameters(M_P=math.nan))
+        EquilibriumPoint(hats=HatParameters(M_P=math.nan))
 
 
 def test_a_step_too_short_for_the_filter_is_refused_and_changes_nothing():
@@ -275,7 +277,7 @@ def test_a_step_too_short_for_the_filter_is_refused_and_changes_nothing():
     import pickle
 
     from dynplat_fmu.core.filters import butterworth
-    block = EquilibriumPoint(None, 1.0 / 1500.0)
+    block = EquilibriumPoint(hats=None, sample_time=1.0 / 1500.0)
     block.step(0.0, 45.0, 45.0)
     before = pickle.dumps(block)
     h_min = 1e-5 / (2.0 * math.pi * 1.0)

@@ -64,7 +64,7 @@ def cycle_errors(t, out, omega, t_from, heave_truth=None):
 
 def test_quarter_cycle_paper_motion_after_two_cycles():
     omega = 6.0
-    estimator = BaseEstimator("quarter_cycle", H)
+    estimator = BaseEstimator(method="quarter_cycle", sample_time=H)
     t, out = simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 3.2)
     e_omega, e_y, e_y_dot, e_phi, e_phi_dot = cycle_errors(t, out, omega, 2.0 * 2.0 * math.pi / omega)
     assert e_omega < 0.005
@@ -76,7 +76,7 @@ def test_quarter_cycle_paper_motion_after_two_cycles():
 @pytest.mark.parametrize("omega", [3.0, 6.0, 9.0])
 @pytest.mark.parametrize("method,parameters", ZERO_CROSSING)
 def test_zero_crossing_methods_on_sines(method, parameters, omega):
-    estimator = BaseEstimator(method, H, omega_initial=6.0, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, omega_initial=6.0, **parameters)
     period = 2.0 * math.pi / omega
     t, out = simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 3.05 * period)
     assert max(cycle_errors(t, out, omega, 2.0 * period)) < 0.001
@@ -84,14 +84,14 @@ def test_zero_crossing_methods_on_sines(method, parameters, omega):
 
 @pytest.mark.parametrize("omega", [3.0, 6.0, 9.0])
 def test_leaky_integrator_corrected_after_transient(omega):
-    estimator = BaseEstimator("leaky_integrator", H, correct=True)
+    estimator = BaseEstimator(method="leaky_integrator", sample_time=H, correct=True)
     t, out = simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 27.5)
     assert max(cycle_errors(t, out, omega, 25.0)) < 0.005
 
 
 def test_leaky_integrator_uncorrected_follows_its_transfer_function():
     omega, corner = 6.0, 1.0
-    estimator = BaseEstimator("leaky_integrator", H, corner=corner)
+    estimator = BaseEstimator(method="leaky_integrator", sample_time=H, corner=corner)
     t, out = simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 27.5)
     sel = (t >= 25.0) & (t < 25.0 + 2.0 * math.pi / omega)
     ts = t[sel]
@@ -121,11 +121,11 @@ def test_lag_correction_of_antialiasing_filter(cutoff_hz):
         return lambda t: -gain * amplitude * omega**2 * math.sin(omega * t + phase)
 
     period = 2.0 * math.pi / omega
-    corrected = BaseEstimator("lag_corrected", H, antialias_cutoff_hz=cutoff_hz)
+    corrected = BaseEstimator(method="lag_corrected", sample_time=H, antialias_cutoff_hz=cutoff_hz)
     t, out = simulate(corrected, filtered(A), filtered(P), 3.05 * period)
     assert max(cycle_errors(t, out, omega, 2.0 * period)) < 0.001
 
-    plain = BaseEstimator("quarter_cycle", H)
+    plain = BaseEstimator(method="quarter_cycle", sample_time=H)
     t, out = simulate(plain, filtered(A), filtered(P), 3.05 * period)
     _, e_y, e_y_dot, e_phi, _ = cycle_errors(t, out, omega, 2.0 * period)
     expected = abs(1.0 - response)          # error phasor of the uncompensated lag
@@ -145,7 +145,7 @@ def test_lag_correction_with_given_phase_lag_and_sampled_filter():
     lag = -np.angle(signal.freqz(b, a, worN=[omega], fs=2.0 * math.pi / H)[1][0])
     for parameters in ({"antialias_cutoff_hz": cutoff_hz},
                        {"antialias_order": 0, "phase_lag": float(lag)}):
-        estimator = BaseEstimator("lag_corrected", H, **parameters)
+        estimator = BaseEstimator(method="lag_corrected", sample_time=H, **parameters)
         out = np.array([estimator.step(x, p) for x, p in zip(heave.tolist(), pitch.tolist())])
         assert max(cycle_errors(t, out, omega, 2.0 * period)) < 0.002
 
@@ -153,7 +153,7 @@ def test_lag_correction_with_given_phase_lag_and_sampled_filter():
 def test_smoothing_filter_phase_is_compensated():
     omega = 6.0
     period = 2.0 * math.pi / omega
-    estimator = BaseEstimator("lag_corrected", H, antialias_order=0, smoothing_cutoff_hz=3.0)
+    estimator = BaseEstimator(method="lag_corrected", sample_time=H, antialias_order=0, smoothing_cutoff_hz=3.0)
     t, out = simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 4.05 * period)
     assert max(cycle_errors(t, out, omega, 3.0 * period)) < 0.001
 
@@ -181,7 +181,7 @@ def test_frequency_step_is_tracked(method, parameters):
 
     settle = 15.0 if method == "leaky_integrator" else 2.0 * 2.0 * math.pi / w2
     period2 = 2.0 * math.pi / w2
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     t, out = simulate(estimator, heave, lambda t: 0.0, t_step + settle + period2 + 0.01)
     e_omega, e_y, e_y_dot, *_ = cycle_errors(t, out, w2, t_step + settle, heave_truth=truth)
     if method != "leaky_integrator":
@@ -198,7 +198,7 @@ def test_noise_robustness(method):
     heave = -A * omega**2 * np.sin(omega * t) + noise[0]
     pitch = -P * omega**2 * np.sin(omega * t) + noise[1]
     parameters = {"correct": True} if method == "leaky_integrator" else {}
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     out = np.array([estimator.step(x, p) for x, p in zip(heave.tolist(), pitch.tolist())])
     keep = t >= 20.0
     assert np.all(np.abs(out[keep, 4] - omega) < 0.02 * omega)
@@ -217,7 +217,7 @@ def test_deepcopy_and_pickle_continue_bit_for_bit(method, parameters):
     rng = np.random.default_rng(3)
     inputs = (rng.standard_normal((5000, 2)) * 0.02
               + np.outer(np.sin(6.0 * H * np.arange(5000)), [-0.36, -1.26])).tolist()
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     for x, p in inputs[:2500]:
         estimator.step(x, p)
     copies = [copy.deepcopy(estimator), pickle.loads(pickle.dumps(estimator))]
@@ -228,12 +228,12 @@ def test_deepcopy_and_pickle_continue_bit_for_bit(method, parameters):
 
 def test_pitch_uses_its_own_frequency_or_the_heave_one():
     w_heave, w_pitch = 6.0, 4.0
-    own = BaseEstimator("quarter_cycle", H)
+    own = BaseEstimator(method="quarter_cycle", sample_time=H)
     t, out = simulate(own, sine_acceleration(A, w_heave), sine_acceleration(P, w_pitch), 4.0)
     assert out[-1, 4] == pytest.approx(w_heave, rel=1e-3)
     assert own.omega_pitch == pytest.approx(w_pitch, rel=1e-3)
     assert np.max(np.abs(out[t >= 3.0, 2] - P * np.sin(w_pitch * t[t >= 3.0]))) < 0.001 * P
-    shared = BaseEstimator("quarter_cycle", H, pitch_frequency="heave")
+    shared = BaseEstimator(method="quarter_cycle", sample_time=H, pitch_frequency="heave")
     t, out = simulate(shared, sine_acceleration(A, w_heave), sine_acceleration(P, w_heave), 4.0)
     assert np.max(np.abs(out[t >= 3.0, 2] - P * np.sin(w_heave * t[t >= 3.0]))) < 0.001 * P
 
@@ -243,7 +243,7 @@ def test_pitch_uses_its_own_frequency_or_the_heave_one():
 def test_sample_time_change_mid_run(method, parameters):
     omega = 6.0
     period = 2.0 * math.pi / omega
-    estimator = BaseEstimator(method, H, **parameters)
+    estimator = BaseEstimator(method=method, sample_time=H, **parameters)
     simulate(estimator, sine_acceleration(A, omega), sine_acceleration(P, omega), 2.5 * period)
     t_switch = (int(round(2.5 * period / H)) - 1) * H      # time of the last sample
     h2 = 1.0 / 1000.0
@@ -257,7 +257,7 @@ def test_sample_time_change_mid_run(method, parameters):
 
 @pytest.mark.parametrize("method", BaseEstimator.METHODS)
 def test_outputs_finite_without_motion_and_on_bad_input(method):
-    estimator = BaseEstimator(method, H, omega_initial=5.0)
+    estimator = BaseEstimator(method=method, sample_time=H, omega_initial=5.0)
     for _ in range(3000):
         out = estimator.step(0.0, 0.0)
     assert out == (0.0, 0.0, 0.0, 0.0, 5.0)
@@ -267,13 +267,13 @@ def test_outputs_finite_without_motion_and_on_bad_input(method):
 
 def test_parameter_validation():
     with pytest.raises(ValueError):
-        BaseEstimator("kalman", H)
+        BaseEstimator(method="kalman", sample_time=H)
     with pytest.raises(TypeError):
-        BaseEstimator("quarter_cycle", H, corner=1.0)
+        BaseEstimator(method="quarter_cycle", sample_time=H, corner=1.0)
     with pytest.raises(ValueError):
-        BaseEstimator("quarter_cycle", H, omega_initial=100.0)
+        BaseEstimator(method="quarter_cycle", sample_time=H, omega_initial=100.0)
     with pytest.raises(ValueError):
-        BaseEstimator("lag_corrected", H, smoothing_cutoff_hz=800.0)
+        BaseEstimator(method="lag_corrected", sample_time=H, smoothing_cutoff_hz=800.0)
 
 
 # -- broadband (irregular motion) ------------------------------------------------------------
@@ -305,8 +305,8 @@ def test_broadband_frequency_response_matches_the_analytic_design(order, corner,
     phases = np.linspace(0.3, 2.5, omegas.size)
     t = np.arange(int(round(90.0 / H))) * H
     acceleration = (amplitudes[:, None] * np.sin(omegas[:, None] * t + phases[:, None])).sum(0)
-    estimator = BaseEstimator("broadband", H, hp_order=order, hp_corner=corner, hp_corner_pitch=corner_pitch,
-                              antialias_order=0)
+    estimator = BaseEstimator(method="broadband", sample_time=H, hp_order=order, hp_corner=corner,
+                              hp_corner_pitch=corner_pitch, antialias_order=0)
     out = np.array([estimator.step(a, -2.0 * a) for a in acceleration.tolist()])
     keep = t >= 60.0
     given = amplitudes * np.exp(1j * phases)
@@ -324,7 +324,7 @@ def test_broadband_error_on_an_irregular_sea_is_the_designed_one():
     from dynplat_fmu.core.base_motion import IrregularSea
     sea = IrregularSea(seed=1)
     t = np.arange(int(round(45.0 / H))) * H
-    estimator = BaseEstimator("broadband", H, antialias_order=0)
+    estimator = BaseEstimator(method="broadband", sample_time=H, antialias_order=0)
     motions = [sea.evaluate(tk) for tk in t[::1500].tolist()]     # the record is that of the scenario
     phasors = np.exp(1j * sea.omega[:, None] * t)
     y, phi = (sea.heave_amplitude @ phasors).imag, (sea.pitch_amplitude @ phasors).imag
@@ -349,7 +349,7 @@ def test_broadband_rejects_an_accelerometer_bias():
     b, order, corner = 0.05, 6, 1.3
     _, D = signal.butter(order, corner, analog=True)
     Q = D[:order - 2]                              # H = s^3 Q/D, Q of degree n - 3
-    estimator = BaseEstimator("broadband", H, antialias_order=0)
+    estimator = BaseEstimator(method="broadband", sample_time=H, antialias_order=0)
     t = np.arange(int(round(40.0 / H))) * H
     out = np.array([estimator.step(b, b)[:2] for _ in t])
     # The bilinear rule ramps the input from 0 over the step before the first sample: a step
@@ -373,7 +373,7 @@ def test_broadband_compensates_the_antialiasing_lag():
     keep = t >= 30.0
 
     def estimate(inputs, order):
-        estimator = BaseEstimator("broadband", H, antialias_order=order, antialias_cutoff_hz=200.0)
+        estimator = BaseEstimator(method="broadband", sample_time=H, antialias_order=order, antialias_cutoff_hz=200.0)
         return np.array([estimator.step(x, x)[0] for x in inputs.tolist()])[keep]
 
     reference = estimate(acceleration, 0)
@@ -386,7 +386,7 @@ def test_broadband_sample_time_change_and_copies():
     """A new step keeps the continuous state (estimate within 1e-5 of the design from the first
     new sample); deepcopy and pickle continue bit for bit."""
     omega = 6.0
-    estimator = BaseEstimator("broadband", H, antialias_order=0)
+    estimator = BaseEstimator(method="broadband", sample_time=H, antialias_order=0)
     t1 = np.arange(int(round(40.0 / H))) * H
     for tk in t1.tolist():
         estimator.step(-A * omega**2 * math.sin(omega * tk), 0.0)
@@ -406,7 +406,7 @@ def test_broadband_sample_time_change_and_copies():
 def test_a_step_below_the_smallest_is_refused_and_changes_nothing(method):
     """The buffers are capped (MAX_BUFFER samples), so a step too short for them is refused
     with the bound in the message, and the estimator runs on as if it had not been asked."""
-    estimator = BaseEstimator(method, H)
+    estimator = BaseEstimator(method=method, sample_time=H)
     simulate(estimator, sine_acceleration(A, 6.0), sine_acceleration(P, 6.0), 1.0)
     before = pickle.dumps(estimator)
     h_min = estimator.smallest_step
@@ -423,7 +423,7 @@ def test_a_step_below_the_smallest_is_refused_and_changes_nothing(method):
 def test_a_changed_step_regrids_the_history_by_linear_interpolation():
     """The delay buffer after a step change holds the old samples linearly interpolated at
     the new sample times (numpy.interp on the recorded input as the reference)."""
-    estimator = BaseEstimator("quarter_cycle", H)
+    estimator = BaseEstimator(method="quarter_cycle", sample_time=H)
     t = np.arange(3000) * H
     u = np.sin(6.0 * t) + 0.3 * np.sin(17.0 * t)
     for value in u.tolist():

@@ -53,7 +53,7 @@ def static_voltage(p: PlatformParameters) -> float:
 def run_plant(feedforward, duration=10.0):
     """Platform from rest at X = 0 under the base motion; V = static + C_FFW (or static)."""
     p = PlatformParameters()
-    plant = PlatformModel(p)
+    plant = PlatformModel(params=p)
     V_static = static_voltage(p)
     n = int(round(duration / H))
     x, theta = np.empty(n), np.empty(n)
@@ -96,8 +96,8 @@ def test_demand_is_the_time_derivative_of_the_actuator_lengths():
 def test_with_exact_hats_the_base_motion_costs_the_plant_no_force(scale):
     p = PlatformParameters(C_f=scale * 5e-6, J_A=scale * 4.35e-9)
     hats = HatParameters(C_f=p.C_f, J_A=p.J_A)
-    ff = Feedforward(hats, H, lead_steps=0.0)
-    plant = PlatformModel(p)  # state X = 0, X_dot = 0
+    ff = Feedforward(hats=hats, sample_time=H, lead_steps=0.0)
+    plant = PlatformModel(params=p)  # state X = 0, X_dot = 0
     V0 = 0.9
     for t in (0.05, 0.3, 0.61, 1.0):
         base = base_motion(t)
@@ -129,7 +129,7 @@ def test_hold_compensation_removes_the_half_step_lag():
 
 @pytest.mark.parametrize("factor", [1.05, 0.95])
 def test_hat_errors_leave_the_proportional_residual(factor, uncompensated):
-    heave, pitch = run_plant(Feedforward(HatParameters().scaled(factor)))
+    heave, pitch = run_plant(Feedforward(hats=HatParameters().scaled(factor)))
     expected = abs(factor ** 2 - 1.0)  # C_EMF = K_B_hat K_E_hat l_dot carries the error
     heave_off, pitch_off = uncompensated
     assert 0.7 * expected < heave / heave_off < 1.3 * expected
@@ -143,9 +143,9 @@ def test_each_part_vanishes_with_its_parameter_and_scales_linearly():
         for i in (1, 2):
             assert abs(names[f"{part}{i}"]) > 0.0
         zero = dict(zip(Feedforward.OUTPUTS, Feedforward(
-            dataclasses.replace(HatParameters(), **{parameter: 0.0})).step(0.0, *base)))
+            hats=dataclasses.replace(HatParameters(), **{parameter: 0.0})).step(0.0, *base)))
         triple = dict(zip(Feedforward.OUTPUTS, Feedforward(
-            HatParameters().scaled(3.0, [parameter])).step(0.0, *base)))
+            hats=HatParameters().scaled(3.0, [parameter])).step(0.0, *base)))
         for i in (1, 2):
             assert zero[f"{part}{i}"] == 0.0
             assert triple[f"{part}{i}"] == pytest.approx(3.0 * names[f"{part}{i}"], rel=1e-12)
@@ -156,7 +156,7 @@ def test_each_part_vanishes_with_its_parameter_and_scales_linearly():
             names[f"C_B{i}"] + names[f"C_F{i}"] + names[f"C_EMF{i}"], rel=1e-15)
     # R_T/K_T sets the current parts (C_B, C_F), not the back-e.m.f.
     doubled = dict(zip(Feedforward.OUTPUTS, Feedforward(
-        HatParameters().scaled(2.0, ["R_T"])).step(0.0, *base)))
+        hats=HatParameters().scaled(2.0, ["R_T"])).step(0.0, *base)))
     for i in (1, 2):
         assert doubled[f"C_B{i}"] == pytest.approx(2 * names[f"C_B{i}"], rel=1e-12)
         assert doubled[f"C_F{i}"] == pytest.approx(2 * names[f"C_F{i}"], rel=1e-12)
@@ -167,12 +167,12 @@ def test_alpha_cross_check_reads_the_pose_error():
     p = PlatformParameters()
     ff = Feedforward()
     base = base_motion(0.3)
-    s = PlatformModel(p).signals(0.0, 0.0, base)  # platform at X = 0, base pitched
+    s = PlatformModel(params=p).signals(0.0, 0.0, base)  # platform at X = 0, base pitched
     e1, e2 = ff.step(0.0, *base, s.alpha1, s.alpha2)[-2:]
     assert abs(e1) < 1e-12 and abs(e2) < 1e-12
     # Platform 2 mm up, base at rest: cos(alpha) = (a - R)/sqrt((a - R)^2 + (h + x)^2).
     x = 0.002
-    s = PlatformModel(p, x0=x).signals(0.0, 0.0, (0.0,) * 6)
+    s = PlatformModel(params=p, x0=x).signals(0.0, 0.0, (0.0,) * 6)
     e1, e2 = ff.step(0.0, *(0.0,) * 6, s.alpha1, s.alpha2)[-2:]
     d = p.a - p.R
     expected = math.acos(d / math.hypot(d, p.h + x)) - math.acos(d / math.hypot(d, p.h))
@@ -234,11 +234,11 @@ def test_set_sample_time_moves_the_lead_and_parameters_are_validated():
     with pytest.raises(ValueError, match="lead_steps"):
         Feedforward(lead_steps=-1.0)
     with pytest.raises(ValueError, match="K_T"):
-        Feedforward(HatParameters(K_T=0.0))
+        Feedforward(hats=HatParameters(K_T=0.0))
     with pytest.raises(ValueError, match="J_A"):
-        Feedforward(HatParameters(J_A=-1e-9))
+        Feedforward(hats=HatParameters(J_A=-1e-9))
     with pytest.raises(ValueError, match="h "):
-        Feedforward(HatParameters(h=math.nan))
+        Feedforward(hats=HatParameters(h=math.nan))
     with pytest.raises(ValueError, match="t_on"):
         Feedforward(t_on=math.inf)
 
@@ -248,9 +248,9 @@ def test_the_lead_is_capped_at_one_second_with_a_warning():
     MAX_LEAD = 1 s, the same output as a block whose lead is 1 s by its own parameters."""
     from dynplat_fmu.core.feedforward import MAX_LEAD, Feedforward
     base = (0.01, 0.06, -0.36, 0.03, 0.2, -1.2)
-    reference = Feedforward(None, 1.0, lead_steps=MAX_LEAD)
+    reference = Feedforward(hats=None, sample_time=1.0, lead_steps=MAX_LEAD)
     for h in (1e3, 1e300):
-        block = Feedforward(None, 1.0 / 1500.0)
+        block = Feedforward(hats=None, sample_time=1.0 / 1500.0)
         with pytest.warns(UserWarning, match="shortened to 1 s"):
             block.set_sample_time(h)
         assert block.step(0.0, *base, 1.4, 1.4) == reference.step(0.0, *base, 1.4, 1.4)

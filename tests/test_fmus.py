@@ -85,7 +85,7 @@ def test_platform_fmu_reproduces_the_core_bit_for_bit(hosts):
     host = hosts("Platform")
     start(host)
     got = run_platform(host, 600, outputs=("x", "theta", "x_dot", "F1", "I2"))
-    model = PlatformModel(PlatformParameters())
+    model = PlatformModel(params=PlatformParameters())
     expected = []
     for k in range(600):
         V1, V2, *base, m_L, d_L, F_L, T_L = platform_inputs(k)

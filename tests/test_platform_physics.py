@@ -60,7 +60,7 @@ def test_A_is_J_transpose_by_finite_differences(pose):
 
 
 def test_static_equilibrium_voltage_holds_the_platform():
-    model = PlatformModel(P)
+    model = PlatformModel(params=P)
     V = static_voltage()
     for _ in range(1500):
         model.step(1 / 1500, V, V, REST)
@@ -71,7 +71,7 @@ def test_free_sinking_speed_with_zero_voltage():
     # Steady state of M x_ddot = -c_v (sum n_z^2) x_dot - M g, c_v = K_B^2 (K_T K_E/R_T + C_f).
     c_v = P.K_B ** 2 * (P.K_T * P.K_E / P.R_T + P.C_f)
     expected = -P.M_P * P.g / (c_v * 2 * n_z_at_rest() ** 2)
-    model = PlatformModel(P)
+    model = PlatformModel(params=P)
     for _ in range(75):  # 50 ms: many 1.2 ms time constants, 0.6 mm of sinking
         model.step(1 / 1500, 0.0, 0.0, REST)
     assert model.state[2] == pytest.approx(expected, rel=2e-3)
@@ -89,7 +89,7 @@ def test_coulomb_friction_slows_the_sink():
         return 2 * n_z * F - params.M_P * params.g
 
     expected = brentq(force_balance, -1.0, 0.0)
-    model = PlatformModel(params)
+    model = PlatformModel(params=params)
     for _ in range(75):
         model.step(1 / 1500, 0.0, 0.0, REST)
     assert model.state[2] == pytest.approx(expected, rel=2e-3)
@@ -97,7 +97,7 @@ def test_coulomb_friction_slows_the_sink():
 
 
 def test_saturation_and_end_stop():
-    model = PlatformModel(P)
+    model = PlatformModel(params=P)
     assert model.saturate(30.0) == P.V_max and model.saturate(-30.0) == -P.V_max and model.saturate(1.0) == 1.0
     for _ in range(int(8 * 1500)):  # sinks 12 mm/s onto the lower stop at -50 mm of stroke
         model.step(1 / 1500, 0.0, 0.0, REST)
@@ -122,7 +122,7 @@ def test_power_balance_per_step():
     has K_E ≠ K_T by 0.5 %, so the two differ by that ratio). Base at rest, off-centre payload.
     """
     p = PlatformParameters(T_c=0.003)
-    model = PlatformModel(p, n_substeps=1)
+    model = PlatformModel(params=p, n_substeps=1)
     h, m_L, d_L = 2e-5, 1.5, 0.08
 
     def record(V1, V2):
@@ -160,8 +160,8 @@ def test_power_balance_per_step():
 def test_mirror_inputs_give_mirrored_pitch():
     base = (0.004, 0.02, -0.1, 0.02, 0.1, -0.5)
     mirrored_base = (0.004, 0.02, -0.1, -0.02, -0.1, 0.5)
-    a = PlatformModel(P, theta0=0.01)
-    b = PlatformModel(P, theta0=-0.01)
+    a = PlatformModel(params=P, theta0=0.01)
+    b = PlatformModel(params=P, theta0=-0.01)
     for k in range(300):
         V1, V2 = 0.9 + 0.5 * math.sin(k / 50), 0.7 - 0.3 * math.cos(k / 30)
         a.step(1 / 1500, V1, V2, base, 1.0, 0.05, 2.0, 0.3)
@@ -180,7 +180,7 @@ def test_off_centre_payload_static_voltages():
     F_D = np.array([(P.M_P + m_L) * P.g, m_L * P.g * d_L])
     F = np.linalg.solve(J.T, F_D)
     V1, V2 = F * P.R_T / (P.K_B * P.K_T)
-    x_ddot, theta_ddot = PlatformModel(P).accelerations(0, 0, 0, 0, V1, V2, REST, m_L, d_L, 0.0, 0.0)
+    x_ddot, theta_ddot = PlatformModel(params=P).accelerations(0, 0, 0, 0, V1, V2, REST, m_L, d_L, 0.0, 0.0)
     assert abs(x_ddot) < 1e-12 and abs(theta_ddot) < 1e-12
     assert V2 > V1  # the payload sits toward actuator 2
 
@@ -209,7 +209,7 @@ def extrapolated(sample, tau):
 
 def reference(base_inside_step):
     """solve_ivp (DOP853, rtol 1e-10) step by step with the voltages held, as the FMU sees them."""
-    rhs_model = PlatformModel(P)
+    rhs_model = PlatformModel(params=P)
     n = int(round(DURATION / H))
     state = np.zeros(4)
     states = [state]
@@ -227,7 +227,7 @@ def reference(base_inside_step):
 
 
 def fmu_like(hold_base):
-    model = PlatformModel(P, hold_base=hold_base)
+    model = PlatformModel(params=P, hold_base=hold_base)
     states = [list(model.state)]
     for k in range(int(round(DURATION / H))):
         model.step(H, *scripted_voltages(k * H), sine_base(k * H))
@@ -259,7 +259,7 @@ def test_extrapolated_base_matches_the_continuous_base_motion():
 def test_long_communication_steps_get_enough_substeps():
     """A host with a 0.2 s step (fmpy's SSP runner at stop time / 100) still gets the plant:
     the state after 1 s equals the one of 1/1500 s steps to within the integration error."""
-    fine, coarse = PlatformModel(P), PlatformModel(P)
+    fine, coarse = PlatformModel(params=P), PlatformModel(params=P)
     V = static_voltage() + 0.2
     for _ in range(1500):
         fine.step(1 / 1500, V, V - 0.1, REST)
@@ -273,16 +273,16 @@ def test_the_work_per_step_is_capped_and_a_longer_step_changes_nothing():
     (a 1e9 s step, or 1e300 s) is refused before the state moves; n_substeps and max_substep
     are refused outside their declared ranges."""
     from dynplat_fmu.core.platform import MAX_SUBSTEP_RANGE, MAX_SUBSTEPS, N_SUBSTEPS_RANGE
-    model = PlatformModel(P, x0=0.001)
+    model = PlatformModel(params=P, x0=0.001)
     h_max = MAX_SUBSTEPS / 3000.0
     for h in (1.001 * h_max, 1e9, 1e300):
         with pytest.raises(ValueError, match=re.escape(f"step {h:g} s is above the longest step")):
             model.step(h, 0.9, 0.9, REST)
         assert model.state == [0.001, 0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="n_substeps"):
-        PlatformModel(P, n_substeps=N_SUBSTEPS_RANGE[1] + 1)
+        PlatformModel(params=P, n_substeps=N_SUBSTEPS_RANGE[1] + 1)
     for max_substep in (0.5 * MAX_SUBSTEP_RANGE[0], 2.0 * MAX_SUBSTEP_RANGE[1], math.nan):
         with pytest.raises(ValueError, match="max_substep"):
-            PlatformModel(P, max_substep=max_substep)
+            PlatformModel(params=P, max_substep=max_substep)
     model.step(1e-300, 0.9, 0.9, REST)       # any short step is fine: the state moves by ~ h
     assert model.state[:2] == [0.001, 0.0] and max(abs(v) for v in model.state[2:]) < 1e-290

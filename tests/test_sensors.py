@@ -22,7 +22,7 @@ REST = [0.001, 0.01, 0.3, 0.35, 0.2, 0.25, 45.1, 44.9, 0.6, 0.61, 1.46, 1.461, 0
 
 
 def rig(settings=SensorSettings(), seed=1, h=H):
-    return Instrumentation(1, h, seed, R, A, settings)
+    return Instrumentation(mode=1, sample_time=h, seed=seed, R=R, a=A, settings=settings)
 
 
 def run(ins, rows):
@@ -51,7 +51,7 @@ def specs(settings=SensorSettings()):
 # ---------------------------------------------------------------- ideal mode
 
 def test_ideal_mode_is_identity():
-    ins = Instrumentation(0, 0.1, 7, R, A)  # no filters, so any sample time is fine
+    ins = Instrumentation(mode=0, sample_time=0.1, seed=7, R=R, a=A)  # no filters, so any sample time is fine
     rng = np.random.default_rng(0)
     for _ in range(50):
         true = list(rng.normal(0.0, 500.0, N_CH))  # far outside every rig range
@@ -66,7 +66,7 @@ def test_combinations_recover_rigid_body_accelerations():
     true = list(REST)
     true[IDX["a_P1"]], true[IDX["a_P2"]] = x_dd - R * th_dd, x_dd + R * th_dd
     true[IDX["a_B1"]], true[IDX["a_B2"]] = y_dd - A * ph_dd, y_dd + A * ph_dd
-    out = Instrumentation(0, H, 0, R, A).measure(true)
+    out = Instrumentation(mode=0, sample_time=H, seed=0, R=R, a=A).measure(true)
     assert out[N_CH:] == pytest.approx([x_dd, th_dd, y_dd, ph_dd], abs=1e-12)
 
     out = rig(QUIET).measure(true)
@@ -261,14 +261,15 @@ def test_dac_levels_and_clipping():
     inside = np.abs(v) <= 24.0 - lsb
     assert np.max(np.abs(y - v)[inside]) <= lsb / 2 + 1e-12
     assert ins.command(0.0, 0.0) == (0.0, 0.0)
-    assert Instrumentation(1, H, 0, R, A, V_max=12.0).command(100.0, -100.0) == (12.0 - 24.0 / 4096, -12.0)
+    low = Instrumentation(mode=1, sample_time=H, seed=0, R=R, a=A, V_max=12.0)
+    assert low.command(100.0, -100.0) == (12.0 - 24.0 / 4096, -12.0)
 
 
 # ---------------------------------------------------------------- argument checks
 
 def test_bad_arguments_raise():
     with pytest.raises(ValueError):
-        Instrumentation(2, H, 0, R, A)
+        Instrumentation(mode=2, sample_time=H, seed=0, R=R, a=A)
     with pytest.raises(ValueError):
         rig(h=0.0)
     with pytest.raises(ValueError):

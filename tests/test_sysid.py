@@ -81,7 +81,7 @@ def mixed_with_step():
 
 @pytest.mark.parametrize("mode", [MODE_DIVISION, MODE_RLS])
 def test_converges_from_wrong_hats_and_tracks_a_mass_step(mode, mixed_with_step):
-    out = identify(SystemIdentification(WRONG_HATS, mode=mode), mixed_with_step)
+    out = identify(SystemIdentification(hats=WRONG_HATS, mode=mode), mixed_with_step)
     t = np.arange(len(out)) * H
     before = (t >= 3.0) & (t < 6.0)
     assert np.abs(out[before, 0] / P.M_P - 1.0).max() < 0.01
@@ -127,7 +127,7 @@ def test_without_excitation_the_estimates_hold_and_valid_stays_false():
     rows = [(t, F1, F2, 0.02 * math.sin(W * t), 0.1 * math.sin(W * t), a1, a2, th)
             for t, F1, F2, _, _, a1, a2, th in rows]
     for mode in (MODE_DIVISION, MODE_LITERAL, MODE_RLS):
-        out = identify(SystemIdentification(WRONG_HATS, mode=mode), rows)
+        out = identify(SystemIdentification(hats=WRONG_HATS, mode=mode), rows)
         # (to the rounding of the low-pass's steady state: 1e-11 relative)
         assert np.abs(out[:, 0] / WRONG_HATS.M_P - 1.0).max() < 1e-10
         assert np.abs(out[:, 1] / WRONG_HATS.J_P - 1.0).max() < 1e-10
@@ -147,9 +147,9 @@ def test_valid_needs_enough_gated_samples():
 
 def test_full_plant_estimates_within_two_percent():
     hats = HatParameters(M_P=1.1 * P.M_P, J_P=0.9 * P.J_P)
-    sysid = SystemIdentification(hats)
+    sysid = SystemIdentification(hats=hats)
     V_static = P.M_P * P.g / (2.0 * math.sin(ALPHA0)) * P.R_T / (P.K_B * P.K_T)
-    plant = PlatformModel(P)
+    plant = PlatformModel(params=P)
     base = SineMotion()
     rows = []
     for k in range(int(round(9.0 / H))):
@@ -168,7 +168,7 @@ def test_full_plant_estimates_within_two_percent():
 
 def test_outputs_zero_before_t_on_then_hat_values(mixed_with_step):
     hats = WRONG_HATS
-    sysid = SystemIdentification(hats, t_on=1.0)
+    sysid = SystemIdentification(hats=hats, t_on=1.0)
     out = identify(sysid, mixed_with_step[:1600])
     k_on = int(round(1.0 / H))
     assert np.all(out[:k_on] == 0.0)
@@ -181,7 +181,7 @@ def test_outputs_zero_before_t_on_then_hat_values(mixed_with_step):
 
 @pytest.mark.parametrize("mode", [MODE_DIVISION, MODE_LITERAL, MODE_RLS])
 def test_deepcopy_and_pickle_continue_bit_for_bit(mode, mixed_with_step):
-    sysid = SystemIdentification(WRONG_HATS, mode=mode)
+    sysid = SystemIdentification(hats=WRONG_HATS, mode=mode)
     rows = mixed_with_step[8000:10000]
     for row in rows[:1000]:
         sysid.step(*row)
@@ -226,7 +226,7 @@ def test_constructor_validates_parameters():
     with pytest.raises(ValueError, match="bandlimit_cutoff_hz"):
         SystemIdentification(bandlimit_cutoff_hz=0.2)
     with pytest.raises(ValueError, match="J_P"):
-        SystemIdentification(HatParameters(J_P=-1.0))
+        SystemIdentification(hats=HatParameters(J_P=-1.0))
     with pytest.raises(ValueError, match="estimate_cutoff_hz|Hz"):
         SystemIdentification(sample_time=0.5)
 
@@ -248,7 +248,7 @@ def test_the_step_range_is_refused_outside_and_changes_nothing():
         return out
 
     for mode, refused in ((MODE_DIVISION, (1e-300, 1e-12, 3.1e-6)), (MODE_RLS, (3.1e-6, 40.1, 1e4, 1e300))):
-        block = SystemIdentification(HatParameters(), H, mode)
+        block = SystemIdentification(hats=HatParameters(), sample_time=H, mode=mode)
         drive(block, 0.0, H, 3000)
         before = pickle.dumps(block)
         for h in refused:

@@ -56,7 +56,7 @@ class SineMotion:
         pitch_phase: p_phi in rad.
     """
 
-    def __init__(self, heave_amplitude: float = 0.010, heave_omega: float = 6.0,
+    def __init__(self, *, heave_amplitude: float = 0.010, heave_omega: float = 6.0,
                  heave_phase: float = 0.0, pitch_amplitude: float = math.radians(2.0),
                  pitch_omega: float = 6.0, pitch_phase: float = 0.0):
         self.heave_amplitude = float(heave_amplitude)
@@ -151,7 +151,7 @@ class SumOfSines:
         pitch: the same with amplitudes in rad.
     """
 
-    def __init__(self, heave: str | Iterable[Sequence[float]] = (),
+    def __init__(self, *, heave: str | Iterable[Sequence[float]] = (),
                  pitch: str | Iterable[Sequence[float]] = ()):
         self.heave = _as_components(heave, "heave components")
         self.pitch = _as_components(pitch, "pitch components")
@@ -259,7 +259,7 @@ class IrregularSea:
     # 0.5 % (gamma 1) above; the normalisation to Hs gives that energy back to the band.
     BAND = (0.5, 4.0)
 
-    def __init__(self, significant_wave_height: float = 2.5, peak_period: float = 8.0,
+    def __init__(self, *, significant_wave_height: float = 2.5, peak_period: float = 8.0,
                  gamma: float = 3.3, vessel_length: float = 50.0, froude_scale: float = 58.0,
                  seed: int = 1, components: int = 200,
                  heave_significant_amplitude: float = 0.020,
@@ -650,7 +650,7 @@ class VesselAdapter:
             gain 451 (defaults 84): for clean simulator outputs.
     """
 
-    def __init__(self, lever_x: float = 0.0, lever_z: float = 0.0, orientation: int = 1,
+    def __init__(self, *, lever_x: float = 0.0, lever_z: float = 0.0, orientation: int = 1,
                  bandwidth: float = 20.0, history: int = 3, position_history: int = 4,
                  base_point: bool = False):
         if orientation not in (1, -1):

@@ -32,7 +32,7 @@ class ControlSum:
 
     OUTPUTS = ("V1", "V2")
 
-    def __init__(self, V_max: float = 24.0, dac: bool = False, dac_bits: int = 12,
+    def __init__(self, *, V_max: float = 24.0, dac: bool = False, dac_bits: int = 12,
                  t_on: float = 0.0, enabled: bool = True):
         if not (math.isfinite(V_max) and V_max > 0.0):
             raise ValueError(f"parameter V_max = {V_max!r} must be > 0 V")
@@ -45,7 +45,7 @@ class ControlSum:
         self._dac_lsb = 2.0 * self.V_max / 2 ** dac_bits
         self._dac_inv_lsb = 1.0 / self._dac_lsb
         self._dac_top = 2 ** dac_bits - 1
-        self.enable = Enable(t_on, enabled)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
         self._guard = InputGuard([0.0] * 6)
 
     def step(self, t, C_C1=0.0, C_C2=0.0, C_FFW1=0.0, C_FFW2=0.0, C_E1=0.0, C_E2=0.0):

@@ -103,7 +103,7 @@ class Enable:
         enabled: False keeps the block off whatever the time.
     """
 
-    def __init__(self, t_on: float = 0.0, enabled: bool = True):
+    def __init__(self, *, t_on: float = 0.0, enabled: bool = True):
         if not _is_finite_number(t_on):
             raise ValueError(f"parameter t_on = {t_on!r} must be a finite time in s")
         self.t_on = float(t_on)

@@ -274,7 +274,7 @@ class DriftCompensation:
 
     OUTPUTS = ("C_C1", "C_C2", "x_est", "theta_est", "alarm")
 
-    def __init__(self, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
+    def __init__(self, *, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
                  gains: DriftGains | None = None, bandwidth=(2.0, 2.0), damping=(1.0, 1.0),
                  lowpass_order: int = 2, lowpass_cutoff_hz: float = 10.0,
                  E0_mode: int = E0_AT_START, E0=(0.0, 0.0), use_base_estimate: bool = True,
@@ -310,7 +310,7 @@ class DriftCompensation:
         self.use_identified_mass = bool(use_identified_mass)
         self.integrator_limit = float(integrator_limit)
         self.alarm_bounds = _pair(alarm_bounds, "alarm_bounds", True)
-        self.enable = Enable(t_on, enabled)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
         self._volts_per_torque = hats.R_T / hats.K_T     # V per N m at stall
         self._m_A = hats.J_A * hats.K_B ** 2             # reflected rotor inertia, kg
         self._guard = InputGuard([0.0] * 4 + list(hats.rest_angles()) + [0.0, 0.0])
@@ -345,7 +345,7 @@ class DriftCompensation:
                 integrator.h = float(h)
         else:
             limit = self.integrator_limit
-            self._integrators = [Integrator(float(h), -limit, limit) for _ in range(2)]
+            self._integrators = [Integrator(sample_time=float(h), lower=-limit, upper=limit) for _ in range(2)]
         self.h = float(h)
 
     def _voltages(self, A11, A12, A21, A22, M_P, J_P, v_x, v_theta, w_x, w_theta):

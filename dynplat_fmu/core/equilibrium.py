@@ -138,7 +138,7 @@ class EquilibriumPoint:
 
     OUTPUTS = ("C_E1", "C_E2")
 
-    def __init__(self, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
+    def __init__(self, *, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
                  mode: int = MODE_EQUILIBRIUM_POINT, filter_order: int = 2, cutoff_hz: float = 1.0,
                  t_on: float = 0.0, enabled: bool = True):
         hats = HatParameters() if hats is None else hats
@@ -152,7 +152,7 @@ class EquilibriumPoint:
         self.mode = int(mode)
         self.filter_order = filter_order
         self.cutoff_hz = float(cutoff_hz)
-        self.enable = Enable(t_on, enabled)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
         self._volts_per_newton = hats.volts_per_newton
         self._sin_rest = tuple(math.sin(alpha) for alpha in hats.rest_angles())
         self._guard = InputGuard([0.0] * 4 + list(self._sin_rest))

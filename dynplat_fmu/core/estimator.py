@@ -679,7 +679,7 @@ class BaseEstimator:
 
     METHODS = ("half_cycle", "quarter_cycle", "lag_corrected", "leaky_integrator", "broadband")
 
-    def __init__(self, method: str, sample_time: float, omega_initial: float = 6.0,
+    def __init__(self, *, method: str, sample_time: float, omega_initial: float = 6.0,
                  **method_parameters):
         if method not in self.METHODS:
             raise ValueError(f"unknown method {method!r}; choose one of {self.METHODS}")
@@ -806,10 +806,11 @@ class BaseEstimatorBlock:
 
     OUTPUTS = ("y_est", "y_dot_est", "phi_est", "phi_dot_est", "omega_est")
 
-    def __init__(self, method: str, sample_time: float, omega_initial: float = 6.0, t_on: float = 0.0,
+    def __init__(self, *, method: str, sample_time: float, omega_initial: float = 6.0, t_on: float = 0.0,
                  enabled: bool = True, **method_parameters):
-        self.estimator = BaseEstimator(method, sample_time, omega_initial, **method_parameters)
-        self.enable = Enable(t_on, enabled)
+        self.estimator = BaseEstimator(method=method, sample_time=sample_time, omega_initial=omega_initial,
+                                       **method_parameters)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
 
     @property
     def h(self) -> float:

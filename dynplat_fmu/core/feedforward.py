@@ -82,7 +82,7 @@ class Feedforward:
     OUTPUTS = ("C_FFW1", "C_FFW2", "C_B1", "C_B2", "C_F1", "C_F2", "C_EMF1", "C_EMF2",
                "alpha_error1", "alpha_error2")
 
-    def __init__(self, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
+    def __init__(self, *, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
                  lead_steps: float = 0.5, t_on: float = 0.0, enabled: bool = True):
         hats = HatParameters() if hats is None else hats
         hats.validate()
@@ -90,7 +90,7 @@ class Feedforward:
             raise ValueError(f"parameter lead_steps = {lead_steps!r} must be >= 0")
         self.hats = hats
         self.lead_steps = float(lead_steps)
-        self.enable = Enable(t_on, enabled)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
         self._guard = InputGuard([0.0] * 6 + list(hats.rest_angles()))  # base motion, then alpha1, alpha2
         torque_volts = hats.R_T / hats.K_T  # V per N m of motor torque at stall
         self._gain_emf = hats.K_B * hats.K_E                  # V s/m

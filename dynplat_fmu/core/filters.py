@@ -150,7 +150,7 @@ def butterworth(order: int, cutoff_hz: float, sample_time: float, kind: str = "l
 class Integrator:
     """Trapezoidal integrator y[k] = y[k-1] + h/2 (u[k] + u[k-1]), with optional clamping."""
 
-    def __init__(self, sample_time: float, lower: float = -math.inf, upper: float = math.inf):
+    def __init__(self, *, sample_time: float, lower: float = -math.inf, upper: float = math.inf):
         self.h = sample_time
         self.lower, self.upper = lower, upper
         self.y = 0.0

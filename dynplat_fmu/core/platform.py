@@ -62,7 +62,7 @@ class PlatformModel:
             MAX_SUBSTEP_RANGE.
     """
 
-    def __init__(self, params: PlatformParameters, x0=0.0, theta0=0.0, x_dot0=0.0, theta_dot0=0.0,
+    def __init__(self, *, params: PlatformParameters, x0=0.0, theta0=0.0, x_dot0=0.0, theta_dot0=0.0,
                  n_substeps: int = 2, hold_base: bool = False, max_substep: float = 1.0 / 3000.0):
         params.validate()
         lo, hi = N_SUBSTEPS_RANGE

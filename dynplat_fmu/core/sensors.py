@@ -214,7 +214,7 @@ class Instrumentation:
         V_max: V, the DAC spans ±V_max.
     """
 
-    def __init__(self, mode: int, sample_time: float, seed: int, R: float, a: float,
+    def __init__(self, *, mode: int, sample_time: float, seed: int, R: float, a: float,
                  settings: SensorSettings = SensorSettings(), V_max: float = 24.0):
         if mode not in (MODE_IDEAL, MODE_RIG):
             raise ValueError(f"instrumentation mode must be 0 (ideal) or 1 (rig), got {mode!r}")

@@ -240,7 +240,7 @@ class SystemIdentification:
     OUTPUTS = ("M_P_est", "J_P_est", "valid")
     MODES = (MODE_DIVISION, MODE_LITERAL, MODE_RLS)
 
-    def __init__(self, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
+    def __init__(self, *, hats: HatParameters | None = None, sample_time: float = 1.0 / 1500.0,
                  mode: int = MODE_DIVISION, highpass_order: int = 2, highpass_cutoff_hz: float = 0.5,
                  bandlimit_order: int = 2, bandlimit_cutoff_hz: float = 10.0,
                  estimate_order: int = 4, estimate_cutoff_hz: float = 0.5,
@@ -290,7 +290,7 @@ class SystemIdentification:
         self.settle_tolerance = float(settle_tolerance)
         self.settle_time = float(settle_time)
         self.stale_time = float(stale_time)
-        self.enable = Enable(t_on, enabled)
+        self.enable = Enable(t_on=t_on, enabled=enabled)
         self._guard = InputGuard([0.0] * 4 + list(hats.rest_angles()) + [0.0])
         # 0 switches the load-step detection off.
         self._heave = _Axis(hats.M_P, float(gate_x_ddot), float(gate_force),

@@ -47,14 +47,17 @@ class BaseMotionSlave(DynplatSlave):
     def create(self, p):
         mode = p["mode"]
         if mode == 0:
-            self.core = SineMotion(p["heave_amplitude"], p["heave_omega"], p["heave_phase"],
-                                   p["pitch_amplitude"], p["pitch_omega"], p["pitch_phase"])
+            self.core = SineMotion(heave_amplitude=p["heave_amplitude"], heave_omega=p["heave_omega"],
+                                   heave_phase=p["heave_phase"], pitch_amplitude=p["pitch_amplitude"],
+                                   pitch_omega=p["pitch_omega"], pitch_phase=p["pitch_phase"])
         elif mode == 1:
-            self.core = SumOfSines(p["heave_components"], p["pitch_components"])
+            self.core = SumOfSines(heave=p["heave_components"], pitch=p["pitch_components"])
         elif mode == 2:
-            self.core = IrregularSea(p["Hs"], p["Tp"], p["gamma"], p["vessel_length"], p["froude_scale"],
-                                     p["seed"], p["n_components"], p["heave_significant_amplitude"],
-                                     p["pitch_rms"])
+            self.core = IrregularSea(significant_wave_height=p["Hs"], peak_period=p["Tp"], gamma=p["gamma"],
+                                     vessel_length=p["vessel_length"], froude_scale=p["froude_scale"],
+                                     seed=p["seed"], components=p["n_components"],
+                                     heave_significant_amplitude=p["heave_significant_amplitude"],
+                                     pitch_rms=p["pitch_rms"])
         else:
             self.core = CsvMotion(p["csv_file"])
 
@@ -94,8 +97,10 @@ class VesselAdapterSlave(DynplatSlave):
                     for p in MOTION_OUTPUTS)
 
     def create(self, p):
-        self.core = _Adapter(VesselAdapter(p["lever_x"], p["lever_z"], p["orientation"], p["bandwidth"],
-                                           p["history"], p["position_history"], p["base_point"]),
+        self.core = _Adapter(VesselAdapter(lever_x=p["lever_x"], lever_z=p["lever_z"],
+                                           orientation=p["orientation"], bandwidth=p["bandwidth"],
+                                           history=p["history"], position_history=p["position_history"],
+                                           base_point=p["base_point"]),
                              p["use_rates"])
 
     def initial_outputs(self, inputs):

@@ -160,7 +160,8 @@ class BaseEstimatorSlave(ControllerSlave):
             options.update({name: p[name] for name in ("antialias_order", "antialias_cutoff_hz", "time_delay")})
             options.update(hp_order=p["broadband_order"], hp_corner=p["broadband_corner"],
                            hp_corner_pitch=p["broadband_corner_pitch"])
-        return BaseEstimatorBlock(method, self.DEFAULT_STEP, p["omega_initial"], p["t_on"], p["enabled"], **options)
+        return BaseEstimatorBlock(method=method, sample_time=self.DEFAULT_STEP, omega_initial=p["omega_initial"],
+                                  t_on=p["t_on"], enabled=p["enabled"], **options)
 
 
 _FEEDFORWARD_INPUTS = tuple(input_(name, unit, f"{description} (measured or estimated)")
@@ -186,7 +187,8 @@ class FeedforwardSlave(ControllerSlave):
         output("alpha_error2", "rad", "measured minus modelled alpha2")), _FEEDFORWARD_INPUTS)
 
     def make_core(self, p):
-        return Feedforward(hats(p), self.DEFAULT_STEP, p["lead_steps"], p["t_on"], p["enabled"])
+        return Feedforward(hats=hats(p), sample_time=self.DEFAULT_STEP, lead_steps=p["lead_steps"],
+                           t_on=p["t_on"], enabled=p["enabled"])
 
 
 _EQUILIBRIUM_INPUTS = (
@@ -213,8 +215,9 @@ class EquilibriumPointSlave(ControllerSlave):
                            output("C_E2", "V", "equilibrium-point voltage of actuator 2")), _EQUILIBRIUM_INPUTS)
 
     def make_core(self, p):
-        return EquilibriumPoint(hats(p), self.DEFAULT_STEP, p["mode"], p["filter_order"], p["cutoff_hz"],
-                                p["t_on"], p["enabled"])
+        return EquilibriumPoint(hats=hats(p), sample_time=self.DEFAULT_STEP, mode=p["mode"],
+                                filter_order=p["filter_order"], cutoff_hz=p["cutoff_hz"], t_on=p["t_on"],
+                                enabled=p["enabled"])
 
 
 _SUM_INPUTS = tuple(input_(f"{part}{i}", "V", f"{label} of actuator {i}")
@@ -236,7 +239,8 @@ class ControlSumSlave(ControllerSlave):
                            output("V2", "V", "voltage command of actuator 2")), _SUM_INPUTS)
 
     def make_core(self, p):
-        return ControlSum(p["V_max"], p["dac"], p["dac_bits"], p["t_on"], p["enabled"])
+        return ControlSum(V_max=p["V_max"], dac=p["dac"], dac_bits=p["dac_bits"], t_on=p["t_on"],
+                          enabled=p["enabled"])
 
 
 _DRIFT_INPUTS = (
@@ -284,10 +288,12 @@ class DriftCompensationSlave(ControllerSlave):
 
     def make_core(self, p):
         return DriftCompensation(
-            hats(p), self.DEFAULT_STEP, None, (p["bandwidth_x"], p["bandwidth_theta"]), (1.0, 1.0),
-            p["lowpass_order"], p["lowpass_cutoff_hz"], p["E0_mode"], (p["E0_x"], p["E0_theta"]),
-            p["use_base_estimate"], (p["Y_m_x"], p["Y_m_theta"]), p["use_identified_mass"], p["integrator_limit"],
-            (p["alarm_x"], p["alarm_theta"]), p["t_on"], p["enabled"])
+            hats=hats(p), sample_time=self.DEFAULT_STEP, bandwidth=(p["bandwidth_x"], p["bandwidth_theta"]),
+            lowpass_order=p["lowpass_order"], lowpass_cutoff_hz=p["lowpass_cutoff_hz"], E0_mode=p["E0_mode"],
+            E0=(p["E0_x"], p["E0_theta"]), use_base_estimate=p["use_base_estimate"],
+            Y_m=(p["Y_m_x"], p["Y_m_theta"]), use_identified_mass=p["use_identified_mass"],
+            integrator_limit=p["integrator_limit"], alarm_bounds=(p["alarm_x"], p["alarm_theta"]),
+            t_on=p["t_on"], enabled=p["enabled"])
 
 
 _SYSID_INPUTS = (
@@ -331,8 +337,7 @@ class SystemIdentificationSlave(ControllerSlave):
                            output("valid", "1", "the estimates have settled", type=BOOLEAN)), _SYSID_INPUTS)
 
     def make_core(self, p):
-        return SystemIdentification(
-            hats(p), self.DEFAULT_STEP, p["mode"], p["highpass_order"], p["highpass_cutoff_hz"], p["bandlimit_order"],
-            p["bandlimit_cutoff_hz"], p["estimate_order"], p["estimate_cutoff_hz"], p["gate_x_ddot"],
-            p["gate_force"], p["gate_theta_ddot"], p["gate_torque"], step_force=p["step_force"],
-            step_torque=p["step_torque"], rls_memory=p["rls_memory"], t_on=p["t_on"], enabled=p["enabled"])
+        return SystemIdentification(hats=hats(p), sample_time=self.DEFAULT_STEP, **{name: p[name] for name in (
+            "mode", "highpass_order", "highpass_cutoff_hz", "bandlimit_order", "bandlimit_cutoff_hz",
+            "estimate_order", "estimate_cutoff_hz", "gate_x_ddot", "gate_force", "gate_theta_ddot", "gate_torque",
+            "step_force", "step_torque", "rls_memory", "t_on", "enabled")})

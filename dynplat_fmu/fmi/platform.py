@@ -127,17 +127,17 @@ class PlatformSlave(DynplatSlave):
 
     def create(self, parameters):
         plant = PlatformParameters(**{f.name: parameters[f.name] for f in fields(PlatformParameters)})
-        model = PlatformModel(plant, parameters["x0"], parameters["theta0"], parameters["x_dot0"],
-                              parameters["theta_dot0"], parameters["n_substeps"], parameters["hold_base"],
-                              parameters["max_substep"])
+        model = PlatformModel(params=plant, **{name: parameters[name] for name in (
+            "x0", "theta0", "x_dot0", "theta_dot0", "n_substeps", "hold_base", "max_substep")})
         settings = SensorSettings(noise_scale=parameters["noise_scale"],
                                   cutoff_accel=parameters["antialias_cutoff_accel"],
                                   cutoff_force=parameters["antialias_cutoff_accel"],
                                   cutoff_current=parameters["antialias_cutoff_current"],
                                   hysteresis_force=parameters["hysteresis_force"],
                                   offset_accel_platform=parameters["accel_offset_platform"])
-        sensors = Instrumentation(parameters["sensor_mode"], self.DEFAULT_STEP, parameters["seed"], plant.R,
-                                  plant.a, settings, plant.V_max)
+        sensors = Instrumentation(mode=parameters["sensor_mode"], sample_time=self.DEFAULT_STEP,
+                                  seed=parameters["seed"], R=plant.R, a=plant.a, settings=settings,
+                                  V_max=plant.V_max)
         self.core = _PlatformCore(model, sensors)
 
     def initial_outputs(self, inputs):
