@@ -94,7 +94,7 @@ FIG13_DRIFT_RATIO = 1.5
 def _rig_drift_expected():
     """Analytic steady heave drift (m/s) of fig13 and fig14 from the scenario parameters
     (core/equilibrium.steady_heave_drift: quasi-static, frictionless, base at rest)."""
-    from .core.controller import HatParameters
+    from .core.block_parts import HatParameters
     from .core.equilibrium import MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, steady_heave_drift
     from .scenarios import RIG_HAT_ERRORS, RIG_PLATFORM_ACCEL_OFFSET
     hats = HatParameters()

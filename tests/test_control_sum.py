@@ -13,7 +13,7 @@ import random
 import pytest
 
 from dynplat_fmu.core.control_sum import ControlSum
-from dynplat_fmu.core.controller import Enable, HatParameters
+from dynplat_fmu.core.block_parts import Enable, HatParameters
 from dynplat_fmu.core.sensors import Instrumentation
 
 LSB = 48.0 / 4096  # V, 12 bits over +/-24 V

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dynplat_fmu.core.control_sum import ControlSum
-from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.drift import DriftCompensation
 from dynplat_fmu.core.equilibrium import EquilibriumPoint
 from dynplat_fmu.core.estimator import BaseEstimatorBlock

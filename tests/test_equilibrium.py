@@ -33,7 +33,7 @@ import pickle
 import numpy as np
 import pytest
 
-from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.equilibrium import EquilibriumPoint, steady_heave_drift
 from dynplat_fmu.core.filters import CutoffLoweredWarning
 from dynplat_fmu.core.kinematics import jacobian

@@ -26,7 +26,7 @@ import pickle
 import numpy as np
 import pytest
 
-from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.feedforward import Feedforward
 from dynplat_fmu.core.kinematics import lengths
 from dynplat_fmu.core.parameters import PlatformParameters

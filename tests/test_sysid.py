@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from dynplat_fmu.core.base_motion import SineMotion
-from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.kinematics import interior_angles, jacobian
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .controller import Enable, InputGuard
+from .block_parts import Enable, InputGuard
 from .sensors import _quantise
 
 

@@ -97,7 +97,7 @@ At t = 0 with the base at its datum (Y* = 0, the filter starting settled) this i
 E0 = E(0); captured while the base is away from its datum, the paper's E(t) would set the
 target off by Y(t). It also makes Y_m truly "arbitrary" (eq. 18): a captured E0 cancels it.
 
-Enable semantics (controller.py): L_E runs from the first step, starting settled on its first
+Enable semantics (block_parts.py): L_E runs from the first step, starting settled on its first
 input; C_C1, C_C2 are exactly 0 before t_on (or with enabled false); the integral starts from
 0 at the switch-on step. x_est, theta_est and alarm are live from the first step (a monitor
 is wanted before the loop is closed; the paper observes E "continuously"). alarm is true
@@ -112,7 +112,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import signal
 
-from .controller import Enable, HatParameters, InputGuard
+from .block_parts import Enable, HatParameters, InputGuard
 from .filters import Integrator, butterworth, check_cutoff, step_biquad_pair
 
 E0_AT_START = 0

@@ -86,7 +86,7 @@ is 0.95 Hz) and of the rig's force-sensor noise and hysteresis back into the vol
 2nd order matches the paper's analogue filters. Its DC gain is exactly 1, which the no-drift
 property needs.
 
-Enable semantics (controller.py): the filters run from the first step on the measured
+Enable semantics (block_parts.py): the filters run from the first step on the measured
 inputs; the outputs are 0 before t_on and then the running filter output, so switching on
 steps straight to the settled C_E. The filters start from zero, not at steady state on the
 first sample: a co-simulation starts with V = 0, and if the base is moving then the first
@@ -97,7 +97,7 @@ from __future__ import annotations
 
 import math
 
-from .controller import Enable, HatParameters, InputGuard
+from .block_parts import Enable, HatParameters, InputGuard
 from .filters import butterworth, check_cutoff, step_biquad_pair
 from .kinematics import jacobian
 from .parameters import PlatformParameters

@@ -128,7 +128,7 @@ fsum_ = sum   # plain (not math.fsum) summation, named once for the hot loops
 import numpy as np
 from scipy import signal
 
-from .controller import Enable
+from .block_parts import Enable
 from .filters import SosFilter, check_cutoff, smallest_step, usable_cutoff
 
 _TWO_PI = 2.0 * math.pi

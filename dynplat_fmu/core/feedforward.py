@@ -60,7 +60,7 @@ from __future__ import annotations
 import math
 import warnings
 
-from .controller import Enable, HatParameters, InputGuard
+from .block_parts import Enable, HatParameters, InputGuard
 from .kinematics import actuators, interior_angles
 
 MAX_LEAD = 1.0   # s, the longest extrapolation of the base motion (module docstring)

@@ -78,7 +78,7 @@ near the other axis' zero crossings; RLS averages it to m_L d_L <H theta_ddot H 
 <H x_ddot^2>, zero only for uncorrelated heave and pitch excitation. The estimates are exact
 only for a centred payload.
 
-Enable semantics (controller.py): the filters H run from the first step; the outputs are
+Enable semantics (block_parts.py): the filters H run from the first step; the outputs are
 exactly 0 (valid false) before t_on or with enabled false; the identification (held ratios,
 low-passes, RLS, the valid counters) starts from the hat values at the switch-on step.
 
@@ -94,7 +94,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from .controller import Enable, HatParameters, InputGuard
+from .block_parts import Enable, HatParameters, InputGuard
 from .filters import SosFilter, butterworth, check_cutoff, check_step, usable_cutoff
 
 MODE_DIVISION = 1

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 from ..core.control_sum import ControlSum
-from ..core.controller import HatParameters
+from ..core.block_parts import HatParameters
 from ..core.drift import DriftCompensation
 from ..core.equilibrium import EquilibriumPoint
 from ..core.estimator import BaseEstimator, BaseEstimatorBlock

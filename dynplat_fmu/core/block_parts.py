@@ -1,4 +1,4 @@
-"""What every controller block shares: its own parameter estimates and its switch-on time.
+"""The parts every controller block is built from: its parameter estimates, switch-on and input guard.
 
 * `HatParameters` — the block's estimates ("hat" values, paper §4.1) of the plant
   parameters. They default to the plant's defaults (paper Table 1, SPEC §2 geometry) so an
