@@ -286,4 +286,6 @@ def test_a_step_too_short_for_the_filter_is_refused_and_changes_nothing():
             block.set_sample_time(h)
         assert pickle.dumps(block) == before
     for order in (1, 2, 4, 8):
-        assert butterworth(order, 1.0, 1.001 * h_min).dc_gain == pytest.approx(1.0, abs=1e-5)
+        lowpass = butterworth(order, 1.0, 1.001 * h_min)
+        lowpass.reset(1.0)   # settled on a unit input: the next output is the DC gain
+        assert lowpass.step(1.0) == pytest.approx(1.0, abs=1e-5)

@@ -222,18 +222,6 @@ def design_gains(hats: HatParameters | None = None, bandwidth=(2.0, 2.0), dampin
     return DriftGains(G_P_x, G_P_theta, G_I_x, G_I_theta)
 
 
-def closed_loop_poles(gains: DriftGains, hats: HatParameters | None = None, lowpass_order: int = 2,
-                      lowpass_cutoff_hz: float = 10.0):
-    """All closed-loop poles (1/s) of the heave and the pitch axis for these gains."""
-    hats = HatParameters() if hats is None else hats
-    a_x, a_theta = damping_rates(hats)
-    return (np.roots(characteristic_polynomial(a_x, hats.K_B * gains.G_P_x, hats.K_B * gains.G_I_x,
-                                               lowpass_order, lowpass_cutoff_hz)),
-            np.roots(characteristic_polynomial(a_theta, hats.K_B * gains.G_P_theta,
-                                               hats.K_B * gains.G_I_theta, lowpass_order,
-                                               lowpass_cutoff_hz)))
-
-
 def _pair(value, name: str, positive: bool = False) -> tuple[float, float]:
     try:
         first, second = (float(v) for v in value)

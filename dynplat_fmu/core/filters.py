@@ -35,13 +35,6 @@ class SosFilter:
         self._sections = [tuple(float(c) / float(row[3]) for c in row) for row in sos]
         self._state = [[0.0, 0.0] for _ in self._sections]
 
-    @property
-    def dc_gain(self) -> float:
-        gain = 1.0
-        for b0, b1, b2, _, a1, a2 in self._sections:
-            gain *= (b0 + b1 + b2) / (1.0 + a1 + a2)
-        return gain
-
     def reset(self, u0: float = 0.0) -> None:
         """Set the state to the steady state for a constant input u0."""
         u = u0
