@@ -110,10 +110,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy import signal
 
 from .block_parts import Enable, HatParameters, InputGuard
-from .filters import Integrator, butterworth, check_cutoff, step_biquad_pair
+from .filters import Integrator, analog_butterworth, butterworth, check_cutoff, step_biquad_pair
 
 E0_AT_START = 0
 E0_AT_T_ON = 1
@@ -145,25 +144,16 @@ def damping_rates(hats: HatParameters) -> tuple[float, float]:
     return c_v * heave / (hats.M_P + m_A * heave), c_v * pitch / (hats.J_P + m_A * pitch)
 
 
-def _lowpass_polynomials(order: int, cutoff_hz: float):
-    """(N_E, D_E) of the analog Butterworth L_E (order 0: none). The digital filter is its
-    pre-warped bilinear image, equal to it far below Nyquist."""
-    if order == 0:
-        return np.array([1.0]), np.array([1.0])
-    num, den = signal.butter(order, 2.0 * math.pi * cutoff_hz, analog=True)
-    return np.atleast_1d(num), den
-
-
 def characteristic_polynomial(a: float, k_P: float, k_I: float, lowpass_order: int = 2,
                               lowpass_cutoff_hz: float = 10.0) -> np.ndarray:
     """Coefficients (highest power first) of s^2 (s + a) D_E(s) + (k_P s + k_I) N_E(s)."""
-    num, den = _lowpass_polynomials(lowpass_order, lowpass_cutoff_hz)
+    num, den = analog_butterworth(lowpass_order, lowpass_cutoff_hz)   # L_E = N_E/D_E
     return np.polyadd(np.polymul([1.0, a, 0.0, 0.0], den), np.polymul([k_P, k_I], num))
 
 
 def _place(a: float, poles, lowpass_order: int, lowpass_cutoff_hz: float) -> tuple[float, float]:
     """(k_P, k_I) that put the two poles into P(s) exactly."""
-    num, den = _lowpass_polynomials(lowpass_order, lowpass_cutoff_hz)
+    num, den = analog_butterworth(lowpass_order, lowpass_cutoff_hz)
     base = np.polymul([1.0, a, 0.0, 0.0], den)   # P(s) = base + k_P s N_E + k_I N_E
     s_num = np.polymul([1.0, 0.0], num)
     p1, p2 = (complex(p) for p in poles)

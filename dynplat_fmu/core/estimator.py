@@ -126,10 +126,10 @@ from operator import mul
 fsum_ = sum   # plain (not math.fsum) summation, named once for the hot loops
 
 import numpy as np
-from scipy import signal
 
 from .block_parts import Enable
-from .filters import SosFilter, check_cutoff, smallest_step, usable_cutoff
+from .filters import (SosFilter, analog_butterworth_poles, butterworth_group_delay, butterworth_polynomial,
+                      butterworth_sections, check_cutoff, frequency_response, smallest_step, usable_cutoff)
 
 _TWO_PI = 2.0 * math.pi
 # Samples per history buffer, the cap on its memory (1 MiB of list) and on the work of a step
@@ -172,11 +172,10 @@ _METHOD_PARAMETERS = {
 
 
 def _lowpass_sos(cutoff_hz: float, sample_time: float, what: str) -> tuple:
-    """2nd-order digital Butterworth (bilinear, pre-warped) as normalised sections; the
-    cut-off is lowered below Nyquist with a warning if it must be (filters.usable_cutoff)."""
-    cutoff_hz = usable_cutoff(cutoff_hz, sample_time, what)
-    sos = signal.butter(2, cutoff_hz, btype="lowpass", output="sos", fs=1.0 / sample_time)
-    return tuple(tuple(float(c) / float(row[3]) for c in row) for row in sos)
+    """The 2nd-order Butterworth sections of a pre-filter (filters.butterworth_sections) for
+    the sample time (s), the cut-off (Hz) lowered below Nyquist with a warning if it must be;
+    the step range is checked by BaseEstimator (_step_bounds), not here."""
+    return butterworth_sections(2, usable_cutoff(cutoff_hz, sample_time, what), sample_time)
 
 
 def _warmup_span(p: dict) -> float:
@@ -205,15 +204,6 @@ def _step_bounds(method: str, p: dict) -> list[tuple[float, str]]:
             bounds.append((smallest_step(p[name] / _TWO_PI), f"{name} = {p[name]:g} rad/s needs corner h >= 1e-5 "
                                                              "for accurate coefficients"))
     return bounds
-
-
-def _sos_response(sos: tuple, omega: float, sample_time: float) -> complex:
-    """Frequency response of digital sections at ω (rad/s), H(e^(jωh))."""
-    z_inv = cmath.exp(-1j * omega * sample_time)
-    response = 1.0 + 0j
-    for b0, b1, b2, _, a1, a2 in sos:
-        response *= (b0 + z_inv * (b1 + z_inv * b2)) / (1.0 + z_inv * (a1 + z_inv * a2))
-    return response
 
 
 def _reduce_delay(phase_delay: float, sign: float) -> tuple[float, float]:
@@ -300,25 +290,6 @@ class _LeakyIntegrator:
         self.y = self._pole * self.y + self._gain * (u + self._u_prev)
         self._u_prev = u
         return self.y
-
-
-def butterworth_polynomial(order: int, corner: float) -> list[float]:
-    """Coefficients (highest power first, leading 1) of the analog Butterworth denominator
-    of the given order at the corner (rad/s); plain Python (no BLAS inside an FMU)."""
-    coefficients = [1.0 + 0j]
-    for k in range(order):
-        pole = corner * cmath.exp(1j * math.pi * (2 * k + order + 1) / (2 * order))
-        coefficients = [a - pole * b for a, b in zip(coefficients + [0j], [0j] + coefficients)]
-    return [c.real for c in coefficients]
-
-
-def butterworth_group_delay(order: int, cutoff_hz: float) -> float:
-    """Group delay at zero frequency (s) of an analog Butterworth low-pass: Σ −Re(1/p_k)."""
-    if order == 0:
-        return 0.0
-    omega = _TWO_PI * cutoff_hz
-    return sum(-(1.0 / (omega * cmath.exp(1j * math.pi * (2 * k + order + 1) / (2 * order)))).real
-               for k in range(order))
 
 
 class _BroadbandIntegrator:
@@ -477,10 +448,8 @@ class _AxisEstimator:
         if method == "lag_corrected":
             self._antialias_poles = []
             if parameters["antialias_order"] > 0:
-                _, poles, _ = signal.butter(parameters["antialias_order"],
-                                            _TWO_PI * parameters["antialias_cutoff_hz"],
-                                            analog=True, output="zpk")
-                self._antialias_poles = [complex(p) for p in poles]
+                self._antialias_poles = analog_butterworth_poles(parameters["antialias_order"],
+                                                                 parameters["antialias_cutoff_hz"])
             self._phase_lag = parameters["phase_lag"]
             self._time_delay = parameters["time_delay"]
             self._smoothing_cutoff = parameters["smoothing_cutoff_hz"]
@@ -540,7 +509,7 @@ class _AxisEstimator:
             self._extrema.decay = decay
             self._extrema.floor = self._floor * omega
         if self.method == "half_cycle":
-            self._prefilter_phase = -cmath.phase(_sos_response(self._prefilter_sos, omega, self.h))
+            self._prefilter_phase = -cmath.phase(frequency_response(self._prefilter_sos, omega, self.h))
         elif self._uses_extrema:
             lag, gain = 0.0, 1.0
             if self.method == "lag_corrected":
@@ -549,7 +518,7 @@ class _AxisEstimator:
                 for pole in self._antialias_poles:
                     response *= -pole / (s - pole)
                 if self._smoothing_cutoff > 0.0:
-                    response *= _sos_response(self._smoothing_sos, omega, self.h)
+                    response *= frequency_response(self._smoothing_sos, omega, self.h)
                 lag = -cmath.phase(response) + self._phase_lag + omega * self._time_delay
                 gain = abs(response)
             velocity_delay, velocity_sign = _reduce_delay(0.5 * math.pi - lag, 1.0)
@@ -591,7 +560,7 @@ class _AxisEstimator:
             omega_half = math.pi / (t_event - t_last) if t_event > t_last else 0.0
             if self._omega_min <= omega_half <= self._omega_max:
                 # A half cycle of Â_f sin has the area 2 Â_f/ω; undo the pre-filter gain.
-                gain = abs(_sos_response(self._prefilter_sos, omega_half, self.h))
+                gain = abs(frequency_response(self._prefilter_sos, omega_half, self.h))
                 self._amplitude = 0.5 * omega_half * abs(area - area_last) / gain
         self._last_zero = (t_event, area)
         self._phase0, self._t_zero = phase, t_event

@@ -18,9 +18,11 @@ about 1e-6 of 1 (1e-4 at 1e-6, 1e-3 at 1e-7; at ~1e-10 the design divides by zer
 """
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 
+import numpy as np
 from scipy import signal
 
 
@@ -129,15 +131,199 @@ def check_cutoff(name: str, cutoff_hz: float, sample_time: float) -> None:
                          f"for the {sample_time:g} s design step")
 
 
+def butterworth_sections(order: int, cutoff_hz: float, sample_time: float,
+                         kind: str = "lowpass") -> tuple:
+    """Second-order sections of a digital Butterworth filter, bilinear with the cut-off pre-warped.
+
+    Parameters
+    ----------
+    order : int
+        Filter order, 1..8.
+    cutoff_hz : float
+        -3 dB frequency in Hz, below the Nyquist frequency 0.5 / sample_time (unchecked:
+        see `butterworth` for the checked design).
+    sample_time : float
+        Sample time h in s.
+    kind : str
+        "lowpass" or "highpass".
+
+    Returns
+    -------
+    tuple of tuple of float
+        One row (b0, b1, b2, 1, a1, a2) per section, normalised by its a0.
+    """
+    sos = signal.butter(order, cutoff_hz, btype=kind, output="sos", fs=1.0 / sample_time)
+    return tuple(tuple(float(c) / float(row[3]) for c in row) for row in sos)
+
+
 def butterworth(order: int, cutoff_hz: float, sample_time: float, kind: str = "lowpass",
                 what: str = "filter") -> SosFilter:
     """Digital Butterworth filter (bilinear, pre-warped) for a sample time in s; the
     cut-off is lowered below Nyquist with a warning if it must be (usable_cutoff). Raises
     ValueError for a sample time too short for the cut-off (check_step)."""
-    fs = 1.0 / sample_time
     cutoff_hz = usable_cutoff(cutoff_hz, sample_time, what)
     check_step(sample_time, cutoff_hz, what)
-    return SosFilter(signal.butter(order, cutoff_hz, btype=kind, output="sos", fs=fs))
+    return SosFilter(butterworth_sections(order, cutoff_hz, sample_time, kind))
+
+
+def cascade(*filters: SosFilter) -> SosFilter:
+    """One SosFilter running the sections of the given filters in series, from the zero state.
+
+    Parameters
+    ----------
+    *filters : SosFilter
+        The stages, input side first.
+
+    Returns
+    -------
+    SosFilter
+        Their product H_1(z) H_2(z) ...
+    """
+    return SosFilter([row for filt in filters for row in filt._sections])
+
+
+def frequency_response(sections, omega: float, sample_time: float) -> complex:
+    """Frequency response H(e^(j omega h)) of digital second-order sections.
+
+    Parameters
+    ----------
+    sections : sequence of (b0, b1, b2, 1, a1, a2)
+        Normalised sections, as from `butterworth_sections`.
+    omega : float
+        Angular frequency in rad/s.
+    sample_time : float
+        Sample time h in s.
+
+    Returns
+    -------
+    complex
+        The gain (1) and phase (rad) of the sections at omega.
+    """
+    z_inv = cmath.exp(-1j * omega * sample_time)
+    response = 1.0 + 0j
+    for b0, b1, b2, _, a1, a2 in sections:
+        response *= (b0 + z_inv * (b1 + z_inv * b2)) / (1.0 + z_inv * (a1 + z_inv * a2))
+    return response
+
+
+def white_noise_gain(order: int, cutoff_hz: float, sample_time: float) -> float:
+    """RMS response of a digital Butterworth low-pass (`butterworth`) to unit-variance white noise.
+
+    sqrt(sum h[k]^2) over its impulse response h[k], summed until the tail is below 1e-18 of
+    the sum. Plain Python on purpose: no BLAS call runs inside an FMU (a BLAS thread pool
+    first started from an FMU call can corrupt the heap at process exit).
+
+    Parameters
+    ----------
+    order : int
+        Filter order, 1..8.
+    cutoff_hz : float
+        Cut-off in Hz.
+    sample_time : float
+        Sample time h in s.
+
+    Returns
+    -------
+    float
+        The noise gain (1): output RMS per input RMS.
+    """
+    impulse = butterworth(order, cutoff_hz, sample_time)
+    total, u = 0.0, 1.0
+    for k in range(1_000_000):
+        y = impulse.step(u)
+        u = 0.0
+        total += y * y
+        if k > 10 and y * y < 1e-18 * total:
+            break
+    return math.sqrt(total)
+
+
+def _prototype_poles(order: int, corner: float) -> list[complex]:
+    """The poles (rad/s) of the analog Butterworth low-pass of this order and corner (rad/s)."""
+    return [corner * cmath.exp(1j * math.pi * (2 * k + order + 1) / (2 * order)) for k in range(order)]
+
+
+def butterworth_polynomial(order: int, corner: float) -> list[float]:
+    """Denominator D(s) of the analog Butterworth low-pass, in plain Python (no BLAS in an FMU).
+
+    Parameters
+    ----------
+    order : int
+        Filter order n >= 1.
+    corner : float
+        Corner frequency in rad/s.
+
+    Returns
+    -------
+    list of float
+        Coefficients of D(s), highest power first, leading 1 (d[k] in s^-k units of rad/s^k).
+    """
+    coefficients = [1.0 + 0j]
+    for pole in _prototype_poles(order, corner):
+        coefficients = [a - pole * b for a, b in zip(coefficients + [0j], [0j] + coefficients)]
+    return [c.real for c in coefficients]
+
+
+def butterworth_group_delay(order: int, cutoff_hz: float) -> float:
+    """Group delay at zero frequency of an analog Butterworth low-pass, sum of -Re(1/p_k).
+
+    Parameters
+    ----------
+    order : int
+        Filter order, 0 (no filter) or more.
+    cutoff_hz : float
+        Cut-off in Hz.
+
+    Returns
+    -------
+    float
+        The delay in s.
+    """
+    if order == 0:
+        return 0.0
+    return sum(-(1.0 / pole).real for pole in _prototype_poles(order, 2.0 * math.pi * cutoff_hz))
+
+
+def analog_butterworth_poles(order: int, cutoff_hz: float) -> list[complex]:
+    """Poles of the analog Butterworth low-pass as scipy.signal designs them.
+
+    Parameters
+    ----------
+    order : int
+        Filter order >= 1.
+    cutoff_hz : float
+        Cut-off in Hz.
+
+    Returns
+    -------
+    list of complex
+        The poles in rad/s; the low-pass is prod(-p_k / (s - p_k)).
+    """
+    _, poles, _ = signal.butter(order, 2.0 * math.pi * cutoff_hz, analog=True, output="zpk")
+    return [complex(p) for p in poles]
+
+
+def analog_butterworth(order: int, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Transfer function N(s)/D(s) of the analog Butterworth low-pass (order 0: none, N = D = 1).
+
+    The digital `butterworth` is its pre-warped bilinear image, equal to it far below Nyquist.
+
+    Parameters
+    ----------
+    order : int
+        Filter order, 0..8.
+    cutoff_hz : float
+        Cut-off in Hz.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Coefficients of N and D, highest power of s (rad/s) first.
+    """
+    if order == 0:
+        return np.array([1.0]), np.array([1.0])
+    num, den = signal.butter(order, 2.0 * math.pi * cutoff_hz, analog=True)
+    return np.atleast_1d(num), den
 
 
 class Integrator:

@@ -52,7 +52,7 @@ from math import cos, floor, log, sin, sqrt
 from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
-from .filters import butterworth, usable_cutoff
+from .filters import butterworth, usable_cutoff, white_noise_gain
 
 CHANNELS = ("E_x", "E_theta", "a_P1", "a_P2", "a_B1", "a_B2", "F1", "F2", "I1", "I2",
             "alpha1", "alpha2", "l1", "l2")
@@ -173,22 +173,6 @@ class SensorSettings:
         return specs
 
 
-def _noise_gain(cutoff_hz: float, sample_time: float) -> float:
-    """sqrt(sum h[k]**2) of the discrete anti-aliasing filter: the RMS of its response to
-    unit-variance white noise, summed over its impulse response until the tail is below
-    1e-18 of the sum. Plain Python on purpose: no BLAS call runs inside an FMU (a BLAS
-    thread pool first started from an FMU call can corrupt the heap at process exit)."""
-    impulse = butterworth(_AA_ORDER, cutoff_hz, sample_time)
-    total, u = 0.0, 1.0
-    for k in range(1_000_000):
-        y = impulse.step(u)
-        u = 0.0
-        total += y * y
-        if k > 10 and y * y < 1e-18 * total:
-            break
-    return math.sqrt(total)
-
-
 def _quantise(v: float, lo: float, lsb: float, inv_lsb: float, top: int) -> float:
     """Nearest converter level lo + code·LSB, code clipped to 0..top; NaN stays NaN."""
     q = (v - lo) * inv_lsb
@@ -259,7 +243,7 @@ class Instrumentation:
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         if self.mode == MODE_RIG:
             filters, noise_in = list(self._filters), list(self._noise_out)
-            noise_gains = {}   # per cut-off: _noise_gain costs up to 1e6 filter steps at the shortest h
+            noise_gains = {}   # per cut-off: white_noise_gain costs up to 1e6 filter steps at the shortest h
             for k, fc in enumerate(self._cutoff):
                 if fc is None:
                     continue
@@ -267,7 +251,7 @@ class Instrumentation:
                 fc = usable_cutoff(fc, h, what)
                 filters[k] = butterworth(_AA_ORDER, fc, h, what=what)
                 if fc not in noise_gains:
-                    noise_gains[fc] = _noise_gain(fc, h)
+                    noise_gains[fc] = white_noise_gain(_AA_ORDER, fc, h)
                 noise_in[k] = self._noise_out[k] / noise_gains[fc]
                 if self._started:
                     filters[k].reset(self._last[k])

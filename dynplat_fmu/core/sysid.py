@@ -91,11 +91,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from scipy import signal
-
 from .block_parts import Enable, HatParameters, InputGuard
-from .filters import SosFilter, butterworth, check_cutoff, check_step, usable_cutoff
+from .filters import SosFilter, butterworth, cascade, check_cutoff
 
 MODE_DIVISION = 1
 MODE_LITERAL = 2
@@ -113,16 +110,11 @@ def _band_filter(highpass_order, highpass_cutoff_hz, bandlimit_order, bandlimit_
     """H: the high-pass cascaded with the optional band-limiting low-pass, digital (bilinear,
     pre-warped) for the sample time h (s); a step too short for a cut-off is refused
     (filters.check_step)."""
-    fs = 1.0 / h
-    highpass_cutoff_hz = usable_cutoff(highpass_cutoff_hz, h, "SystemIdentification high-pass H")
-    check_step(h, highpass_cutoff_hz, "SystemIdentification high-pass H")
-    sos = signal.butter(highpass_order, highpass_cutoff_hz, btype="highpass", output="sos", fs=fs)
-    if bandlimit_order:
-        bandlimit_cutoff_hz = usable_cutoff(bandlimit_cutoff_hz, h, "SystemIdentification band limit")
-        check_step(h, bandlimit_cutoff_hz, "SystemIdentification band limit")
-        sos = np.vstack([sos, signal.butter(bandlimit_order, bandlimit_cutoff_hz, btype="lowpass",
-                                            output="sos", fs=fs)])
-    return SosFilter(sos)
+    highpass = butterworth(highpass_order, highpass_cutoff_hz, h, "highpass", "SystemIdentification high-pass H")
+    if not bandlimit_order:
+        return highpass
+    return cascade(highpass, butterworth(bandlimit_order, bandlimit_cutoff_hz, h, "lowpass",
+                                         "SystemIdentification band limit"))
 
 
 class _Axis:
