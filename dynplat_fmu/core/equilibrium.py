@@ -1,97 +1,19 @@
 """Equilibrium Point controller (paper §4.1, eq. 8-10) and the Active Force law of ref. [5].
 
-Mode 1, Equilibrium Point (eq. 10, the paper's law):
+Mode 1, Equilibrium Point (eq. 10, numerator corrected to R_T_hat):
 
-    C_E = R_T_hat / (K_T_hat K_B_hat) * L F*
+    C_E = R_T_hat / (K_T_hat K_B_hat) * L F*                      (V)
 
-F* = (F1, F2) the measured actuator forces, L a Butterworth low-pass per actuator. The
-paper prints K_T_hat in the numerator; dimensionally and by eq. 11-14 it is R_T_hat:
-(K_B K_T/R_T) V is the stall force of a voltage V, so R_T/(K_T K_B) is the voltage per
-newton. The loop feeds the low-frequency part of the force the actuators already deliver
-(F_DC, which balances gravity and payload, eq. 9) back as the voltage that produces it, so
-the back-e.m.f. no longer has to: with exact hats the steady state needs l_dot = 0 (no
-sink), and a wrong gain g = (K_B K_T/R_T)(R_T_hat/(K_T_hat K_B_hat)) leaves the drift
-(g - 1) F_DC / c_v in actuator rate (c_v the back-e.m.f. damping), i.e. (g - 1) times the
-12 mm/s open-loop sink in heave: 0.57 mm/s for g = 1/1.05.
-It uses neither the mass matrix nor the accelerations ("to minimise parameter dependency").
+Mode 2, Active Force of ref. [5], in actuator coordinates (mode 1 exactly when M_hat X_ddot* = 0):
 
-Mode 2, Active Force [5] (Bouazza-Marouf & Hewit 1993): the disturbance is estimated from
-the measured forces and the measured platform acceleration with the mass matrix,
+    C_E = R_T_hat / (K_T_hat K_B_hat) * L (F* - A^-1 M_hat X_ddot*)    (V)
 
-    F_D* = A F* - M_hat X_ddot*,      M_hat = diag(M_P_hat, J_P_hat),
-
-and the voltage that supplies it is commanded, low-passed like mode 1:
-
-    C_E = R_T_hat / (K_T_hat K_B_hat) * L (A^-1 F_D*) = R_T_hat/(K_T_hat K_B_hat) * L (F* - A^-1 M_hat X_ddot*)
-
-This is the active-force-control idea of Hewit & Burdess (disturbance = measured actuator
-force minus model mass times measured acceleration, then push back with exactly that
-force). It is implemented in actuator coordinates (L after A^-1) so that, with
-M_hat X_ddot* = 0, mode 2 is mode 1 to the last bit. A is built from the measured angles with
-the platform taken level (theta = 0, the pose the controller holds), which gives the closed
-form A^-1 (f, tau) = ((f - tau/R_hat)/(2 sin alpha1), (f + tau/R_hat)/(2 sin alpha2)); the
-row-1 error of theta != 0 is theta cos(alpha) ~ 0.11 theta.
-
-Why this law and what M_hat does. It is the law the brief states for ref. [5] and the
-classic active-force loop, so it is the fair comparison for Fig. 13. The estimate carries
-the mass error as (M - M_hat) X_ddot, which vanishes whenever the platform is not
-accelerating: with exact accelerometers the steady drift is that of mode 1 with the same
-force gain g, whatever M_hat (tests/test_equilibrium.py shows it to 1 %). M_hat shapes only
-the response while the platform accelerates; with M_hat exact the law even cancels most of
-the force ripple that mode 1 passes at the base frequency (heave residual 0.0025 mm against
-0.025 mm peak-to-peak under the 10 mm / 2 deg base motion with exact feedforward; 0.0037 mm
-with M_hat 5 % high).
-
-Why Fig. 13 drifts more: the accelerometer's DC error. What mode 2 adds to mode 1 is a
-term that multiplies a *measured acceleration* by M_hat, and a measured acceleration is not
-zero at DC: the paper's platform accelerometers are of the "active closed-loop type,
-capable of detecting low-frequency motion", i.e. DC-coupled force-balance sensors that read
-the specific force, 1 g at rest, which the rig has to take out with its calibration; what
-is left (a zero-g offset, or a sensitivity error eps times the 1 g subtracted with the
-nominal sensitivity: eps g) is a DC acceleration b that the platform does not have. The
-Active Force law turns it into the force error M_hat b, and without position feedback
-nothing else holds the platform, so it becomes a drift velocity. Mode 1 uses no
-acceleration and is immune. Steady state, quasi-static (the mechanical time constant is
-1.2 ms), base at rest, platform level, per actuator F = M g/(2 n_z) (n_z = sin alpha at
-rest, the heave row of A):
-
-    C_E,i = k_hat (F - M_hat b/(2 n_z)),  k_hat = R_T_hat/(K_T_hat K_B_hat)
-    F = (K_B K_T/R_T) C_E,i - c_v l_dot,   l_dot = n_z x_dot
-    =>  x_dot = [(g - 1) M g - g M_hat b] / (2 n_z^2 c_v),   g = (K_B K_T/R_T) k_hat
-
-(mode 1: the same with b = 0). b > 0 (the sensor reads an upward acceleration that is not
-there) makes the loop hold back force: more sink. The ratio of the two drifts does not
-depend on the damping:
-
-    drift_2 / drift_1 = 1 + g M_hat b / ((1 - g) M g)
-
-For the rig scenarios (hats 5 % off, g = 1/1.05, M_hat = 1.05 M) and b = 0.05 g (the
-scenarios' 5 % calibration error applied to the 1 g the sensor reads; 50 mg, inside the
-initial zero-g offset of IC force-balance accelerometers, tens of mg) the ratio is 2.05:
-fig14 -0.57 mm/s and fig13 -1.17 mm/s frictionless; the simulated fig14 and fig13 drift
-5 % less (-0.542 and -1.12 mm/s), the Coulomb friction dithered by the base motion acting
-as extra damping on both alike (with T_c = 0: -0.565 and -1.166 mm/s). A trimmed servo accelerometer (|b| ~ 1-5 mg) would give a
-ratio of only 1.02-1.1 (1.5 needs b > 0.23 m/s^2): Fig. 13's "significant" drift needs a
-DC acceleration error of tens of mg, and with the opposite sign (b < 0) mode 2 would drift
-*less* than mode 1. The
-model does not know ref. [5]'s rig calibration; it states what the Fig. 13 drift requires.
-`steady_heave_drift` evaluates the formula. The mode-2 law itself is unchanged by this: the
-offset is a property of the Platform's rig instrumentation (`accel_offset_platform`).
-
-Filter. L defaults to 2nd order, 1 Hz: the payload changes are steps (DC), and 1 Hz lets the
-loop absorb one in about 0.5 s (the platform sinks by F_step/(2 n_z^2 c_v) * sqrt(2)/(2 pi 1 Hz),
-0.6 mm for 2 kg, before the loop has taken it over); a lower cut-off sinks further per
-payload step and settles slower, a higher one feeds more of the base-frequency force (6 rad/s
-is 0.95 Hz) and of the rig's force-sensor noise and hysteresis back into the voltage. The
-2nd order matches the paper's analogue filters. Its DC gain is exactly 1, which the no-drift
-property needs.
-
-Enable semantics (block_parts.py): the filters run from the first step on the measured
-inputs; the outputs are 0 before t_on and then the running filter output, so switching on
-steps straight to the settled C_E. The filters start from zero, not at steady state on the
-first sample: a co-simulation starts with V = 0, and if the base is moving then the first
-force sample is the back-e.m.f. braking force (about 380 N at the base's 0.1 m/s), not the
-load; a filter started on it would start C_E at 7.5 V and lift the platform by ~11 mm.
+F* = (F1, F2) the measured actuator forces (N), X_ddot* the measured platform accelerations
+(m/s^2, rad/s^2), M_hat = diag(M_P_hat, J_P_hat) (kg, kg m^2), L a Butterworth low-pass per
+actuator, A from the measured angles with the platform level. The filters run from the first
+step, starting from zero; C_E is 0 V before t_on (block_parts.Enable). Derivation, the steady
+drift with a biased accelerometer (`steady_heave_drift`) and the choice of L:
+docs/controllers.md, "EquilibriumPoint".
 """
 from __future__ import annotations
 
@@ -114,7 +36,7 @@ def steady_heave_drift(hats: HatParameters, plant: PlatformParameters | None = N
                        mode: int = MODE_EQUILIBRIUM_POINT, accel_offset: float = 0.0) -> float:
     """Steady heave drift rate (m/s, negative = sinking) of the loop without position
     feedback: base at rest, level platform, no Coulomb friction, quasi-static
-    (module docstring): [(g - 1) M g - g M_hat b] / (2 n_z^2 c_v), b = accel_offset (m/s^2,
+    (docs/controllers.md): [(g - 1) M g - g M_hat b] / (2 n_z^2 c_v), b = accel_offset (m/s^2,
     the DC error of the measured heave acceleration) in mode 2, b = 0 in mode 1."""
     plant = PlatformParameters() if plant is None else plant
     n_z = jacobian(0.0, 0.0, 0.0, 0.0, plant.R, plant.a, plant.h)[0][0]
