@@ -1,107 +1,16 @@
 """Drift Compensation controller (paper §4.2, eq. 16-20), with its pole-placement design.
 
-The law. With E* = (E_x, E_theta) the measured relative position (m, rad), Y* = (y*, phi*)
-the base position from the BaseEstimator (or the constant Y_m), L_E a low-pass and E0 the
-reference relative position,
-
     X*  = L_E (E* - E0 + Y*)                                                  (eq. 19)
     B   = (R_T_hat/K_T_hat) (-A^-1 M_hat - J_A_hat K_B_hat^2 A^T)
     C_C = B G_P X*  +  integral of B G_I X* dt                                (eq. 20)
 
-with A = [[sin(alpha1 + theta), sin(alpha2 - theta)], [-R sin alpha1, R sin alpha2]] from the
-measured angles (kinematics.py: exact with the SPEC's sign rule; the paper's printed
-(alpha1 - theta, alpha2 + theta) is the mirrored convention) and M_hat = diag(M_P_hat, J_P_hat).
-
-Why R_T_hat/K_T_hat. Eq. 17 prints K_T_hat/K_T_hat (= 1), eq. 20 R_T_hat/K_T_hat. The bracket
-(A^-1 M + J_A K_B^2 A^T) is the actuator force per unit of platform acceleration (kg, or kg m
-per rad in the pitch column): (M + J_A K_B^2 A A^T) X_ddot = A F is solved by
-F = (A^-1 M + J_A K_B^2 A^T) X_ddot. A force F needs the motor torque F/K_B and the voltage
-V = (R_T/K_T) F/K_B at stall. R_T/K_T (V per N m) is the factor that turns torque into volts,
-so eq. 20 is the one that is in volts; the missing 1/K_B_hat is absorbed into the gains,
-whose unit is therefore m/(rad s^2) for G_P and m/(rad s^3) for G_I (s^-2 and s^-3 per
-rad/m of ball-screw ratio): G_P X* is m^2/s^2 in heave and m/s^2 in pitch, and B turns it
-into volts.
-
-Where G_P, G_I sit. The paper writes the diagonal gains in front. Between B (actuator space)
-and X* they mean something: G_P = diag(G_P_x, G_P_theta) weighs heave and pitch, and the
-closed loop below decouples. In front of B a diagonal gain mixes heave and pitch unless it is
-a multiple of the identity (then the two forms agree). The integral is taken of the voltage
-B G_I X* (as eq. 20 integrates the bracket), per actuator, and clamped to +/- integrator_limit
-(V): the anti-windup.
-
-Closed loop (derivation). The plant (platform.py, SPEC §2) with the actuator rates
-l_dot = A^T X_dot + l_dot_b and accelerations l_ddot = A^T X_ddot + q is
-
-    (M + m_A A A^T) X_ddot = k_V A V - c_v A A^T X_dot - [c_v A l_dot_b + m_A A q + F_D],
-
-k_V = K_B K_T/R_T (N/V), c_v = K_B^2 (K_T K_E/R_T + C_f) (N s/m), m_A = J_A K_B^2 (kg). The
-Feedforward cancels the base terms c_v A l_dot_b + m_A A q (its C_EMF and C_F use the base
-velocity), the Equilibrium Point loop or this block's integrator the load F_D. The paper's
-eq. 15 also drops the damping, but the back-e.m.f. of the platform's *own* motion,
-c_v A A^T X_dot, is cancelled by nothing. So with V = C_C:
-
-    (M + m_A A A^T) X_ddot + c_v A A^T X_dot = k_V A C_C
-    k_V A B = -K_B (K_T/R_T)(R_T_hat/K_T_hat)(M_hat + m_A_hat A A^T) = -K_B (M + m_A A A^T)  (exact hats)
-    X_ddot + D X_dot + K_B G_P X* + K_B G_I integral(X*) dt = 0,   D = (M + m_A A A^T)^-1 c_v A A^T.
-
-At the rest pose A A^T = diag(2 sin^2 alpha0, 2 R^2 sin^2 alpha0), so D is diagonal and the
-axes decouple: D = diag(a_x, a_theta) with a_x = 817 1/s and a_theta = 800 1/s for Table 1
-(the platform's 1.2 ms time constants). Per axis, with X* = L_E X (Y* exact, E0 at the origin)
-and k_P = K_B G_P (s^-2), k_I = K_B G_I (s^-3), the characteristic polynomial is
-
-    P(s) = s^2 (s + a) D_E(s) + (k_P s + k_I) N_E(s),     L_E = N_E/D_E,
-
-without L_E simply s^3 + a s^2 + k_P s + k_I. Because a is about 400 times the drift loop's
-poles, a X_dot ~= -k_P X - k_I integral(X): the platform is a velocity source (one volt moves
-it at k_V/c_v = 13 mm/s per actuator) and the loop is first order plus integral. G_P acts as a
-velocity gain k_P/a (1/s), G_I as an integral gain k_I/a (1/s^2), and the slow poles are close
-to the roots of s^2 + (k_P/a) s + k_I/a. M_hat cancels out of that picture: the slow poles
-move with R_T_hat K_B K_T c_v_hat/(R_T K_B_hat K_T_hat c_v) and, with use_identified_mass, by
-M_P_est/M_P_hat (the gains are designed with M_P_hat; the paper's mass-based law assumes a
-force source, which this plant is only above a ~ 800 1/s).
-
-Design (design_gains). Two poles p1, p2 (the dominant pair: a complex pair or two real ones)
-are placed exactly in P(s), L_E included: P(p) = 0 is linear in (k_P, k_I), so two conditions
-(P(p1) = P(p2) = 0, or P(p) = P'(p) = 0 for a double pole) fix them; the other poles (L_E's
-and the fast one near -a) land where they do and are checked to be stable. `bandwidth` w and
-`damping` z give p = -z w +/- j w sqrt(1 - z^2) (a double pole -w for z = 1).
-
-Defaults and why. Double pole at -2 rad/s on both axes, L_E a 2nd-order Butterworth at 10 Hz.
-Without L_E a displaced platform (the integral starting at 0) returns as x0 (1 - 2t) e^(-2t):
-through E0 at 0.5 s, an undershoot of e^-2 = 13.5 % at 1 s (15 % with L_E), within 2 % of x0
-after about 3 s. Some undershoot is unavoidable with an integral that starts at zero: with no load to
-hold, the integral of X* must come back to zero. The L_E pair lands at -42 +/- 42j; the loop
-crosses over at 3.8 rad/s with a phase margin of 70 deg, and |T| peaks at 1.17 (1.4 rad/s),
-T the transfer from an error in X* to X. The price of the fast return is |T(6j)| = 0.62: a
-6 rad/s error in Y* (estimator error, or the whole base motion with a constant Y_m) moves the
-platform by 0.62 of it; slower poles reduce that (bandwidth 1 rad/s: 0.33) and return slower
-(about 6 s). The SPEC's fig11 (some 130 mm of gravity sink taken back between 10.5 s and
-15 s, with the integral picking up the static load) needs the 2 rad/s.
-Why L_E at 10 Hz: a low-pass adds phase at the base frequency, and in this loop phase lag at
-6 rad/s becomes a sensitivity peak there: S = 1/(1 + loop) is what is left of a disturbance
-the loop acts against (the base motion when no Feedforward runs, its residue when one does).
-With L_E at 2 Hz (41 deg of lag at 6 rad/s) |S| peaks at 1.41 at 6.6 rad/s - the loop would
-amplify the base band by 41 %; at 10 Hz (7.8 deg) |S(6j)| = 0.99 and the peak, 1.09, moves to
-25 rad/s where there is no sea. 10 Hz still keeps the rig's ADC steps and noise on E out of C_C
-(4 % passes at 50 Hz). L_E acts on the sum E* + Y*, in which the base motion has already
-cancelled (E + Y = X), so it need not (and, by the above, must not) be a base-band filter; a
-low-pass on E alone, with Y* added after it, would leave a phase-shifted residue of the base
-motion in X*. integrator_limit 2 V: 2.2 times the static voltage (0.9 V), enough for the
-platform plus about its own mass of payload without the Equilibrium Point loop, small enough
-to limit the overshoot after a saturated return.
-
-E0 (reference). E0_mode = E0_AT_START (default): captured at the first step; E0_AT_T_ON: at
-the switch-on step; E0_GIVEN: the parameter values. A captured E0 is L_E(E* + Y*) at that
-step, which makes X* = 0 there: switching on holds the platform where it is, without a kick.
-At t = 0 with the base at its datum (Y* = 0, the filter starting settled) this is the paper's
-E0 = E(0); captured while the base is away from its datum, the paper's E(t) would set the
-target off by Y(t). It also makes Y_m truly "arbitrary" (eq. 18): a captured E0 cancels it.
-
-Enable semantics (block_parts.py): L_E runs from the first step, starting settled on its first
-input; C_C1, C_C2 are exactly 0 before t_on (or with enabled false); the integral starts from
-0 at the switch-on step. x_est, theta_est and alarm are live from the first step (a monitor
-is wanted before the loop is closed; the paper observes E "continuously"). alarm is true
-while |E_x - E0_x| > alarm_bounds[0] or |E_theta - E0_theta| > alarm_bounds[1] (not latched).
+E* the measured relative position (m, rad), Y* the base position estimate (m, rad), E0 the
+reference, L_E a Butterworth low-pass, M_hat = diag(M_P_hat, J_P_hat) (kg, kg m^2); C_C in V per
+actuator, G_P = diag(G_P_x, G_P_theta) in m/(rad s^2) and G_I in m/(rad s^3) between B and X*,
+the integral clamped to +/- integrator_limit (V). Per axis the closed loop is
+P(s) = s^2 (s + a) D_E(s) + (K_B G_P s + K_B G_I) N_E(s), a the back-e.m.f. damping rate (1/s);
+`design_gains` places its dominant pair. Derivation, defaults and the E0 modes:
+docs/controllers.md, "DriftCompensation".
 """
 from __future__ import annotations
 
@@ -125,7 +34,7 @@ _SIN_MIN = 0.1
 
 class DriftGains(NamedTuple):
     """Gains of eq. 20 per axis. G_P in m/(rad s^2), G_I in m/(rad s^3): K_B G_P (s^-2) and
-    K_B G_I (s^-3) are the closed loop's coefficients k_P, k_I (module docstring)."""
+    K_B G_I (s^-3) are the closed loop's coefficients k_P, k_I (docs/controllers.md)."""
     G_P_x: float
     G_P_theta: float
     G_I_x: float
@@ -178,7 +87,7 @@ def _place(a: float, poles, lowpass_order: int, lowpass_cutoff_hz: float) -> tup
 
 def design_gains(hats: HatParameters | None = None, bandwidth=(2.0, 2.0), damping=(1.0, 1.0),
                  poles=None, lowpass_order: int = 2, lowpass_cutoff_hz: float = 10.0) -> DriftGains:
-    """Gains that place the dominant closed-loop pair of each axis (module docstring).
+    """Gains that place the dominant closed-loop pair of each axis (docs/controllers.md).
 
     Args:
         hats: the estimates the design uses (default: Table 1).
@@ -328,7 +237,7 @@ class DriftCompensation:
 
     def _voltages(self, A11, A12, A21, A22, M_P, J_P, v_x, v_theta, w_x, w_theta):
         """B (v_x, v_theta) and B (w_x, w_theta), with B = (R_T/K_T)(-A^-1 M - m_A A^T), in V;
-        v = G_P X*, w = G_I X* in m^2/s^2 and m/s^2 (module docstring)."""
+        v = G_P X*, w = G_I X* in m^2/s^2 and m/s^2 (module docstring, eq. 20)."""
         det = A11 * A22 - A12 * A21
         m_A = self._m_A
         k = self._volts_per_torque
