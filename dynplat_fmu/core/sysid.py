@@ -1,91 +1,16 @@
 """System identification of the platform mass and inertia (paper §4.3, eq. 25-28).
 
-Physics. The rod force sensors sit between the actuators and the platform, so the measured
-F = (F1, F2) is the force on the platform itself and, for a centred payload m_L,
+With Q = A F the generalised force (N, N m) from the measured rod forces F (N) and H a
+Butterworth high-pass (with an optional band-limiting low-pass) applied alike to Q and to the
+measured accelerations (m/s^2, rad/s^2),
 
-    M X_ddot = A F - F_D,    M = diag(M_P + m_L, J_P),    F_D = ((M_P + m_L) g + F_L, T_L),
+    M_P = (H Q)_x / (H x_ddot),    J_P = (H Q)_theta / (H theta_ddot)        (eq. 28 on Q)
 
-with A = [[sin(alpha1 + theta), sin(alpha2 - theta)], [-R sin alpha1, R sin alpha2]] (the SPEC's
-sign rule, kinematics.py). The rotor inertia J_A K_B^2 is on the actuator side of the sensor:
-it is in the motor's force balance, not in this equation (the plant's
-(M + J_A K_B^2 A A^T) X_ddot = A f - ... is the same equation written with the motor force
-f = F + J_A K_B^2 l_ddot). The identification therefore finds the platform's own M_P (+ m_L)
-and J_P, the values the Drift Compensation's M_hat stands for.
-
-High-pass. A constant (DC) signal has H x = 0, and H is linear and time-invariant, so with
-Q = A F the generalised force and F_D constant
-
-    H Q = M H X_ddot + H F_D = M H X_ddot      (exactly, whatever the phase of H)
-
-and M_P = (HQ)_x / (H x_ddot), J_P = (HQ)_theta / (H theta_ddot) (eq. 28 with the filters moved
-onto Q). The paper writes M X_ddot = A F_AC = A (H F) (eq. 27), which equals H(A F) only for a
-constant A. Under pitch motion A varies, and A(t) F_DC - the static load turned with the
-actuators - is then a real, varying torque on the platform that A (H F) leaves out:
-dQ_theta/dtheta = 2.09 N m/rad of platform pitch and dQ_theta/dphi = -0.12 N m/rad of base
-pitch for the default rig at F_DC = 45 N, against J_P omega^2 = 13.4 N m/rad at 6 rad/s: a
-J_P bias of +15.6 % for a platform pitching on a still base and +14.6 % for platform and base
-pitching together, at any amplitude (MODE_LITERAL reproduces it; the heave row barely
-varies). The default MODE_DIVISION filters Q = A F, where nothing leaks.
-
-Filters. H is a Butterworth high-pass (default 2nd order, 0.5 Hz, passing the 6 rad/s =
-0.95 Hz excitation) cascaded with a band-limiting Butterworth low-pass (default 2nd order,
-10 Hz) that keeps sensor noise out of the ratio; force and acceleration paths are identical,
-so neither filter biases the ratio (the paper: "as long as X_ddot and F experience the same
-lag"). Each filter starts settled on its first input, so the static load causes no start-up
-transient, and runs from the first step whether the block is on or not.
-
-Load steps. A payload put on the platform steps F_D, and H turns the step into a transient
-H F_D (decaying over a few seconds) that the division cannot tell from M H X_ddot: a +2 kg
-step (19.6 N) swamps the 3-4 N of a 6 rad/s excitation for about 2 s. The block watches the
-static load Q - m X_ddot (m the current estimate; lightly smoothed, a one-pole low-pass at
-50 Hz against sensor noise) against its slow mean (a one-pole low-pass at H's corner); a
-jump by more than step_force (N, heave) or step_torque (N m, pitch) marks a load step, and all H filters restart settled on the present inputs,
-force and acceleration alike, so H Q = M H X_ddot holds exactly again from that sample on
-(the new M included). The valid counters restart and the RLS covariance goes back to P0.
-The held ratio and the estimate low-pass are not reset: the low-pass carries the estimate to
-the new value (within 1 % about 2 s after a +2 kg step at 0.5 Hz; RLS within 0.1 s).
-
-Gated division (MODE_DIVISION, MODE_LITERAL). Per axis the ratio is taken only while
-|H x_ddot| > gate_x_ddot and |HQ_x| > gate_force (pitch: gate_theta_ddot, gate_torque),
-and is accepted only within [hat/plausible_ratio, hat*plausible_ratio] (a ratio near a gate
-is noise over a small number; a negative one is impossible). Between accepted samples the
-last accepted ratio is held. The held ratio goes through a 4th-order Butterworth low-pass
-(default 0.5 Hz) that starts at the hat value: the output.
-
-RLS (MODE_RLS). Per axis the scalar model HQ = m H x_ddot is fitted by recursive least squares
-with exponential forgetting, lambda = exp(-h/rls_memory) per step (a memory of rls_memory
-seconds, independent of the step size). It updates only while |H x_ddot| > gate_x_ddot (the
-regressor gate: without excitation nothing is learnt, and the covariance neither winds up nor
-forgets); the covariance starts at and is capped to P0 = 1/gate^2 (the weight of one sample
-at the gate amplitude). The estimate is the output (no further low-pass: the least squares
-already average). It starts at the hat value. The covariance update (P - g x P)/lambda
-cancels to about lambda relative to P, so lambda must stay >= e^-20 (~2e-9: P to ~1e-7):
-a step longer than RLS_MEMORY_STEPS x rls_memory is refused in this mode.
-
-valid (per axis, the output is the AND of both): the block is on, the accepted (gated)
-samples since switch-on add up to at least min_gated_time seconds, the last one is at most
-stale_time old, and the estimate has stayed within +/- settle_tolerance (relative) of a
-reference for settle_time seconds (the reference is re-taken each time the estimate leaves
-that band). Without excitation valid therefore stays false; after a payload change the
-estimate moves, valid drops and returns once the new value has settled.
-
-Off-centre payload. A mass m_L at offset d_L couples the axes: M has m_L d_L cos(theta) off the
-diagonal and F_D the torque m_L g d_L cos(theta). Then (HQ)_x = (M_P + m_L) H x_ddot
-+ m_L d_L H(theta_ddot cos theta - theta_dot^2 sin theta), and the diagonal model (the paper's)
-is biased by m_L d_L (H theta_ddot)/(H x_ddot) in heave and m_L d_L (H x_ddot)/(H theta_ddot)
-in pitch (whose true value is J_P + m_L d_L^2). The gated division makes that error large
-near the other axis' zero crossings; RLS averages it to m_L d_L <H theta_ddot H x_ddot>/
-<H x_ddot^2>, zero only for uncorrelated heave and pitch excitation. The estimates are exact
-only for a centred payload.
-
-Enable semantics (block_parts.py): the filters H run from the first step; the outputs are
-exactly 0 (valid false) before t_on or with enabled false; the identification (held ratios,
-low-passes, RLS, the valid counters) starts from the hat values at the switch-on step.
-
-Inputs also need theta: the heave row of A is sin(alpha1 + theta), sin(alpha2 - theta). The
-block takes the platform pitch theta (rad, e.g. DriftCompensation.theta_est or, on a rig
-without it, 0): with theta = 0 the heave row errs by theta (cos alpha1 F1 - cos alpha2 F2),
-which cancels to first order for equal forces.
+in kg and kg m^2: by gated point-wise division and a Butterworth low-pass on the held ratio
+(MODE_DIVISION), the paper's literal A (H F) of eq. 27 (MODE_LITERAL), or recursive least
+squares with forgetting (MODE_RLS). The filters H run from the first step; the outputs are 0
+(valid false) before t_on. Derivation, the load-step restart, the gates, RLS and `valid`:
+docs/controllers.md, "SystemIdentification".
 """
 from __future__ import annotations
 
@@ -102,7 +27,7 @@ MODE_RLS = 3
 _SIN_MIN = 0.1
 # Hz, corner of the light smoothing of the load estimate in the load-step detector.
 _LOAD_SMOOTHING_HZ = 50.0
-# The longest RLS step in units of rls_memory (module docstring, RLS).
+# The longest RLS step in units of rls_memory (docs/controllers.md, RLS).
 RLS_MEMORY_STEPS = 20.0
 
 
@@ -119,7 +44,7 @@ def _band_filter(highpass_order, highpass_cutoff_hz, bandlimit_order, bandlimit_
 
 class _Axis:
     """The identification of one axis (heave: kg from N and m/s^2; pitch: kg m^2 from N m
-    and rad/s^2). See the module docstring for the rules."""
+    and rad/s^2). See docs/controllers.md for the rules."""
 
     def __init__(self, hat, gate_acceleration, gate_force, step_threshold, owner):
         self.hat = hat
