@@ -1,121 +1,22 @@
 """Base-motion estimation from the measured base accelerations (paper §4.2, eq. 21-24).
 
-The rig measures base acceleration only, but the Feedforward and the Drift Compensation
-need base position and velocity. `BaseEstimator` turns the heave acceleration ÿ_m (m/s²)
-and the pitch acceleration φ̈_m (rad/s²) into y*, ẏ*, φ*, φ̇* and the motion frequency ω,
-one sample per communication step h. Five methods:
+`BaseEstimator` turns the heave acceleration ÿ_m (m/s²) and the pitch acceleration φ̈_m
+(rad/s²) into y* (m), ẏ* (m/s), φ* (rad), φ̇* (rad/s) and the motion frequency ω (rad/s), one
+sample per communication step h (s). Methods:
 
-``half_cycle`` (ref. [5], second method)
-    ω = π / T_H from the time T_H between successive zero crossings of ÿ (a half period).
-    Position y = −ÿ/ω² (sinusoid: ÿ = −ω² y). Velocity from the phase within the current
-    half cycle: with ÿ = Â sin ψ, ψ advancing at ω from ψ0 ∈ {0, π} at the last zero
-    crossing t0, y = −(Â/ω²) sin ψ and ẏ = dy/dt = −(Â/ω) cos ψ. The amplitude Â comes
-    from the last complete half cycle, whose area is ∫ÿ dt = ±2Â/ω; an area (unlike a peak)
-    averages the noise out. Needs no buffer of past samples. Until two zero crossings
-    have been seen, and after a whole cycle without one (the motion has stopped), ẏ* = 0.
+* ``half_cycle`` (ref. [5]): ω = π/T_H between zero crossings of ÿ, y = −ÿ/ω², ẏ from the
+  phase in the half cycle and the amplitude from its area.
+* ``quarter_cycle`` (eq. 21-22, sign and ω = (π/2)/T_Q corrected):
+  ẏ_t = (1/ω) ÿ(t − π/(2ω)), y_t = −ÿ_t/ω².
+* ``lag_corrected`` (eq. 23-24, eq. 24 corrected), for a measurement lagging by φ_lag with
+  gain G: ẏ_t = (1/(Gω)) ÿ_m(t − (π − 2φ_lag)/(2ω)), y_t = (1/(Gω²)) ÿ_m(t − (π − φ_lag)/ω).
+* ``leaky_integrator`` (ref. [5]): ẏ* = ÿ/(s + ε), y* = ẏ*/(s + ε), optionally corrected at ω.
+* ``broadband`` (irregular motion): y* = H(s)/s² ÿ_m, ẏ* = H(s)/s ÿ_m, H = 1 − R/D with D
+  the n-th order Butterworth polynomial at ω_c and R its three lowest terms.
 
-``quarter_cycle`` (eq. 21-22)
-    ω = (π/2) / T_Q, T_Q the time between a zero of ÿ and the next extremum of ÿ (zero of
-    ẏ), i.e. an estimate every quarter cycle. (The paper prints ω = (π/2)T_Q: dimensionally
-    wrong, a typo.) For a sinusoid ÿ(t − π/(2ω)) = ω ẏ(t), so
-
-        ẏ_t = +(1/ω) ÿ_{t − π/(2ω)}       (eq. 21; the printed minus sign is wrong:
-                                            with y = A sin ωt it would give −ẏ)
-        y_t = −ÿ_t / ω²                    (eq. 22)
-
-    with the delayed sample linearly interpolated in a buffer of past accelerations (zero
-    before the first sample, so ẏ* starts at 0 for the first quarter period).
-
-``lag_corrected`` (eq. 23-24)
-    The quarter-cycle method for an acceleration that lags the true one by φ_lag at ω and
-    is scaled by G (an anti-aliasing filter, a sensor or a transport delay): for a sinusoid
-    ÿ_m(t) = G ÿ(t − φ_lag/ω). With the identities ÿ(t − π/(2ω)) = ω ẏ(t) and
-    ÿ(t − π/ω) = −ÿ(t) = ω² y(t):
-
-        ẏ_t = (1/(G ω))  ÿ_m(t − (π − 2φ_lag)/(2ω))    (eq. 23; the paper's delay, sign +)
-        y_t = (1/(G ω²)) ÿ_m(t − (π − φ_lag)/ω)          (eq. 24 corrected)
-
-    The direct form y_t = −(1/(Gω²)) ÿ_m(t + φ_lag/ω) needs a future sample; half a period
-    earlier the sinusoid has the opposite sign, hence the half-period delay and the sign
-    flip. (The printed eq. 24 has ẏ on the left, a delay (π − φ)/(2ω) and a minus sign;
-    −(1/(Gω²)) ÿ_m(t − (2π − φ_lag)/ω), a full period back, is the other valid form, and the
-    longer one.) For any φ_lag the delay is reduced modulo π/ω with one sign flip per half
-    period. φ_lag(ω) = phase of an n-th order analog Butterworth (the rig's anti-aliasing
-    filter, order and cut-off configurable) + a constant `phase_lag` + ω·`time_delay`,
-    and G the filter's gain at ω. Optionally (`smoothing_cutoff_hz` > 0) the acceleration
-    is first smoothed by a 2nd-order digital Butterworth low-pass against noise; its phase
-    and gain at ω join φ_lag and G, so it costs delay, not accuracy, on a sinusoid.
-    The price is the half-period delay in y: an error in ω turns into a phase error
-    (π − φ_lag) δω/ω, so the method suits constant or slowly varying frequencies (as the
-    paper says).
-
-``leaky_integrator`` (ref. [5], first method)
-    Two cascaded "leaky" integrators 1/(s + ε) (Tustin): ẏ* = ÿ/(s + ε), y* = ẏ*/(s + ε).
-    Relative to 1/s each stage has the gain ω/√(ω² + ε²) and a phase lead atan(ε/ω); with
-    the default ε = 1 rad/s at ω = 6 rad/s: ẏ* is 1.4 % small and 9.46° early (error
-    phasor 16.4 % of the amplitude), y* 2.7 % small and 18.9° early (32.6 %). An
-    accelerometer bias b gives the offsets b/ε (m/s) and b/ε² (m); a start from rest
-    decays as t e^(−εt) (about 10 s). With ``correct=True`` the error is removed
-    analytically at the estimated ω: the two states span the phasors of the sinusoid, so
-    with v = ẏ*, y_l = y*
-
-        y = ((ε² + ω²) y_l − 2ε v) / ω²,   ẏ = (1 − ε²/ω²) v + ε (ε² + ω²)/ω² y_l,
-
-    exact for a steady sinusoid at ω (ω from the half-cycle zero crossings).
-
-``broadband`` (irregular motion; this product's addition)
-    A double integrator made stable by feedback, for motion that is not one sinusoid.
-    With D(s) = s^n + d_1 s^(n-1) + ... + d_n the n-th order Butterworth polynomial at
-    the corner ω_c (`hp_corner`, heave; `hp_corner_pitch`, pitch) and
-    R(s) = d_(n-2) s² + d_(n-1) s + d_n its three lowest terms,
-
-        H(s) = 1 − R(s)/D(s) = s³ (s^(n-3) + d_1 s^(n-4) + ... + d_(n-3)) / D(s)
-        y* = H(s)/s² ÿ_m,    ẏ* = H(s)/s ÿ_m    (ẏ* is exactly d/dt y*)
-
-    so the estimate error is y* − y = −(R/D) y: at |ω| ≫ ω_c it falls as
-    d_(n-2) (ω_c/ω)^(n-2) (the first n − 3 terms of D are matched; a plain n-th order
-    high-pass in front of 1/s² leaves a first-order error 2.6 ω_c/ω at n = 4, both in
-    gain and phase), while the triple zero of H at s = 0 makes a constant accelerometer
-    bias give no position or velocity offset and a start from rest decay with the
-    slowest pole. Equivalently: a double integrator 1/s² inside a loop that pulls y* to
-    zero through F(s) = R(s)/(s Q(s)), D − R = s³ Q: a loop gain F/s² of type 3. The price is
-    the noise: H peaks above 1 near ω_c (5.9 at n = 6) and the noise reaches y* through
-    |H|/ω², so the corner trades the band error (∝ ω_c^(n-2)) against the integrated
-    accelerometer noise (∝ ω_c^(-3/2)); docs/controllers.md gives the design numbers.
-    Discretised with the bilinear rule on the continuous state of the controllable
-    canonical form, so a changed sample time keeps the state. The lag of the rig's
-    anti-aliasing filter (`antialias_order`, `antialias_cutoff_hz`: a Butterworth's
-    group delay Σ −Re(1/p_k), 1.1 ms at 2nd order and 200 Hz) plus `time_delay` is
-    compensated by extrapolating τ ahead: y* + τ ẏ*, ẏ* + τ H ÿ_m (residual (ωτ)²/2).
-
-Frequency detection (all methods). Zero crossings are taken on a copy of the acceleration
-passed through a light 2nd-order Butterworth low-pass (`detection_cutoff_hz`, default 3 Hz)
-and a Schmitt trigger: a crossing counts once the signal has gone on to exceed, on the new
-side, max(`detection_floor`, `hysteresis` × envelope), the envelope being the peak |signal|
-decaying with a time constant of two periods; its time is that of the last sign change
-before (linear interpolation). Extrema of ÿ are the zero crossings of the jerk of the
-filtered signal, a backward difference stamped half a sample back. The filter delays every
-event by the same φ_pf(ω)/ω, which cancels in the times between events; only the half-cycle
-phase model needs absolute times, and it adds φ_pf(ω) back. The position/velocity
-formulas themselves use the unfiltered acceleration (or lag_corrected's compensated
-smoothing), so the pre-filter's phase never reaches the outputs. Each event has a known phase (ÿ = Â sin ψ: rising zero ψ = 0,
-maximum π/2, falling zero π, minimum 3π/2), so ω = (phase advanced)/(time) over the last
-`frequency_window` intervals (default 1: the paper's single T_H or T_Q), which also stays
-right when an event is missed. Estimates outside [omega_min, omega_max] are discarded.
-Before the first estimate ω = omega_initial.
-
-Step range. The buffers hold a fixed span of input (π/omega_min for the quarter-cycle and
-lag-corrected delays, ten low-pass time constants to restart the filters after a step
-change), so their length grows as 1/h; each is capped at MAX_BUFFER samples. Together with
-the digital filters' conditioning (filters.check_step, also applied to the broadband
-corners) this sets the shortest step: 8.0e-5 s for the quarter-cycle and lag-corrected
-methods at omega_min = 0.3 rad/s, 7.7e-6 s for the broadband, 5.7e-6 s for the others at
-the defaults (`BaseEstimator.smallest_step`). A shorter step is refused with ValueError and
-changes nothing. There is no upper bound: a long step lowers the cut-offs (filters.usable_cutoff).
-
-Pitch uses its own frequency estimate by default (heave and pitch respond through
-different RAOs and may differ in frequency); ``pitch_frequency="heave"`` makes the pitch
-formulas use the heave ω (its own zero crossings still time the half-cycle phase model).
+ω comes from the zero crossings (and extrema) of a low-passed copy of ÿ through a Schmitt
+trigger. Derivations, the frequency detection, the step range and measured accuracy:
+docs/controllers.md, "BaseEstimator".
 """
 from __future__ import annotations
 
@@ -133,7 +34,7 @@ from .filters import (SosFilter, analog_butterworth_poles, butterworth_group_del
 
 _TWO_PI = 2.0 * math.pi
 # Samples per history buffer, the cap on its memory (1 MiB of list) and on the work of a step
-# change (a re-grid of every buffer): it sets the shortest step (module docstring).
+# change (a re-grid of every buffer): it sets the shortest step (docs/controllers.md, step range).
 MAX_BUFFER = 2 ** 17
 _EXTREMA_METHODS = ("quarter_cycle", "lag_corrected")
 
@@ -293,7 +194,7 @@ class _LeakyIntegrator:
 
 
 class _BroadbandIntegrator:
-    """y* = H(s)/s² u and ẏ* = H(s)/s u with H = 1 − R/D (module docstring, ``broadband``).
+    """y* = H(s)/s² u and ẏ* = H(s)/s u with H = 1 − R/D (docs/controllers.md, broadband).
 
     The state is that of the controllable canonical form of 1/D(s), x_i = z^(i-1) with
     D(s) z = u, advanced with the bilinear (trapezoidal) rule
@@ -412,7 +313,7 @@ class _CrossingDetector:
 
 
 class _AxisEstimator:
-    """The estimator of one axis (heave in m, or pitch in rad); see the module docstring."""
+    """The estimator of one axis (heave in m, or pitch in rad); see docs/controllers.md."""
 
     def __init__(self, method: str, sample_time: float, omega_initial: float, parameters: dict):
         self.method = method
@@ -631,7 +532,7 @@ class BaseEstimator:
     """Base heave and pitch position/velocity from measured base accelerations (§4.2).
 
     Args:
-        method: one of METHODS (see the module docstring).
+        method: one of METHODS (module docstring).
         sample_time: h, the time between step() calls (s).
         omega_initial: ω used until the first estimate (rad/s).
         **method_parameters: common: detection_cutoff_hz (Hz, 3.0), hysteresis (-, 0.2),
@@ -711,7 +612,7 @@ class BaseEstimator:
 
     @property
     def smallest_step(self) -> float:
-        """The shortest sample time (s) these parameters allow (module docstring, step range)."""
+        """The shortest sample time (s) these parameters allow (docs/controllers.md, step range)."""
         return max(h_min for h_min, _ in self._step_bounds)
 
     def _refuse_short(self, h: float) -> None:
