@@ -37,7 +37,7 @@ _UNITS = {"C_f": ("N.m.s/rad", "viscous friction coefficient of a motor"),
           "c_stop": ("N.s/m", "end-stop damping")}
 
 # Hz: an anti-aliasing filter of a 1.5 kHz rig sits at hundreds of Hz; the bound keeps the
-# noise-gain sum that each initialisation runs (sensors._noise_gain) short: 7 000 samples at 1 Hz.
+# noise-gain sum that each initialisation runs (filters.white_noise_gain) short: 7 000 samples at 1 Hz.
 _CUTOFF_MIN = 1.0
 
 _BASE_INPUTS = tuple(input_(*port) for port in BASE_MOTION)
