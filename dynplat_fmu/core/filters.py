@@ -1,4 +1,9 @@
-"""Discrete-time filters that run one scalar sample at a time.
+"""Discrete-time filters that run one scalar sample at a time, and every filter design of the core.
+
+The designs: digital Butterworth sections (`butterworth_sections`, checked as `butterworth`),
+their series connection (`cascade`), frequency response and white-noise gain, and the analog
+Butterworth prototypes the blocks model or design against (`analog_butterworth`,
+`analog_butterworth_poles`, `butterworth_polynomial`, `butterworth_group_delay`).
 
 Designs come from scipy.signal (bilinear transform with the cut-off pre-warped, so the
 digital -3 dB point sits exactly at the requested frequency); the run-time is a cascade
