@@ -36,7 +36,7 @@ import pytest
 from scipy import signal
 
 from dynplat_fmu.core.base_motion import SineMotion
-from dynplat_fmu.core.controller import HatParameters
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.drift import (E0_AT_T_ON, E0_GIVEN, DriftCompensation, DriftGains,
                                     design_gains)
 from dynplat_fmu.core.feedforward import Feedforward
@@ -89,7 +89,7 @@ def linear_response(a, G_P, G_I, x0, t):
 def run(drift, duration, x0=0.0, theta0=0.0, static=V_STATIC, base_motion=None, feedforward=None,
         y_star="true", params=P):
     """Close the loop with ideal sensors: E = X - Y from the plant state and the base."""
-    plant = PlatformModel(params, x0=x0, theta0=theta0)
+    plant = PlatformModel(params=params, x0=x0, theta0=theta0)
     V1 = V2 = static
     rows = []
     for k in range(int(round(duration / H))):

@@ -1,4 +1,4 @@
-"""What every controller block shares: its own parameter estimates and its switch-on time.
+"""The parts every controller block is built from: its parameter estimates, switch-on and input guard.
 
 * `HatParameters` — the block's estimates ("hat" values, paper §4.1) of the plant
   parameters. They default to the plant's defaults (paper Table 1, SPEC §2 geometry) so an
@@ -103,7 +103,7 @@ class Enable:
         enabled: False keeps the block off whatever the time.
     """
 
-    def __init__(self, t_on: float = 0.0, enabled: bool = True):
+    def __init__(self, *, t_on: float = 0.0, enabled: bool = True):
         if not _is_finite_number(t_on):
             raise ValueError(f"parameter t_on = {t_on!r} must be a finite time in s")
         self.t_on = float(t_on)
