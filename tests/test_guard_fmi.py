@@ -236,24 +236,63 @@ def test_cli_run_from_a_temporary_folder_with_odd_characters(built_fmus, tmp_pat
 # --------------------------------------------------------------------------- the fast path
 
 
-def _platform_run(hosts, steps=300):
-    h = hosts("Platform")
-    vr = {v.name: v.valueReference for v in h.model_description.modelVariables}
+def _run(hosts, model, steps=150):
+    """Real inputs set, a step and every output read, per step; halfway a state saved, a set the
+    model half refuses, a read through Python (a parameter among the references), the state
+    restored: what the guard's and the slave's fast paths serve, and what they hand on."""
+    h = hosts(model)
+    variables = h.model_description.modelVariables
+    real_in = [v.valueReference for v in variables if v.causality == "input" and v.type == "Real"]
+    real_out = [v.valueReference for v in variables if v.causality == "output" and v.type == "Real"]
+    bool_out = [v.valueReference for v in variables if v.causality == "output" and v.type == "Boolean"]
+    parameter = next(v.valueReference for v in variables if v.causality == "parameter" and v.type == "Real")
     h.initialize()
     rows = []
     for k in range(steps):
-        h.fmu.setReal([vr["V1"], vr["V2"]], [0.9, 1.0 + 1e-3 * k])
+        if k == steps // 2:
+            state = h.fmu.getFMUstate()
+            rows.append(h.status("setReal", real_in[:2], [0.5, float("nan")]))
+            rows.append(h.get(parameter, *real_in, *real_out))
+            h.fmu.setFMUstate(state)
+            h.fmu.freeFMUstate(state)
+        h.fmu.setReal(real_in, [0.9 + 1e-3 * k * (i % 3) for i in range(len(real_in))])
         h.fmu.doStep(k * H, H)
-        rows.append(h.get(vr["x"], vr["theta"], vr["F1"]))
+        rows.append(h.get(*real_out) + (h.fmu.getBoolean(bool_out) if bool_out else []))
     return rows
 
 
-def test_the_fast_path_switched_off_gives_bit_identical_results(hosts, monkeypatch):
-    """fast_path.c is speed only: without the shared store every call goes to the model."""
-    with_store = _platform_run(hosts)
+@pytest.mark.parametrize("model", ["Platform", "DriftCompensation"])  # a Boolean after the Real outputs
+def test_the_fast_path_switched_off_gives_bit_identical_results(hosts, monkeypatch, model):
+    """fast_path.c and fmi/fast_path.py are speed only: with DYNPLAT_FMU_GUARD_FAST_PATH=0 there
+    is no shared store, every call goes to the model and the slave takes its checked path."""
+    fast = _run(hosts, model)
     monkeypatch.setenv("DYNPLAT_FMU_GUARD_FAST_PATH", "0")
-    without_store = _platform_run(hosts)
-    assert with_store == without_store
+    assert _run(hosts, model) == fast
+
+
+def test_the_slave_s_fast_path_switched_off_gives_bit_identical_results(monkeypatch):
+    """The slave alone (no guard): the same calls, the same answers and the same messages."""
+    from dynplat_fmu.fmi.controllers import DriftCompensationSlave
+
+    def run():
+        slave = DriftCompensationSlave(instance_name="python")
+        slave.setup_experiment(0.0)
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        inputs, outputs = list(range(slave._inputs.start, slave._inputs.stop)), slave._outputs
+        rows = []
+        for k in range(40):
+            slave.set_real(inputs, [0.3 + 0.01 * k * (i % 3) for i in range(len(inputs))])
+            slave.set_real(inputs[:2], [0.5, float("inf")] if k == 20 else [0.5, 0.4])
+            slave.do_step(k * H, H)
+            rows.append(slave.get_real(list(range(outputs.start, outputs.stop - 1))) + slave.get_real([0, inputs[1]]))
+        return slave, rows, [(m.status, m.msg) for m in slave.log_queue]
+
+    fast, *fast_results = run()
+    assert fast._fast is not None
+    monkeypatch.setenv("DYNPLAT_FMU_GUARD_FAST_PATH", "0")
+    plain, *plain_results = run()
+    assert plain._fast is None and plain_results == fast_results
 
 
 def test_a_step_past_the_stop_time_is_refused(instance):

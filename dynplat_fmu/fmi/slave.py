@@ -10,10 +10,10 @@ can only return fmi2OK, fmi2Discard or fmi2Fatal). A rejected value leaves the p
 in place, so nothing already computed is lost. Warnings the core raises while it is built or
 redesigned for a new step (a filter cut-off lowered below Nyquist) are logged as fmi2Warning.
 
-The Real inputs and outputs are also kept in two C arrays shared with the guard (its "shared
-Real store"), so that a host's fmi2SetReal and fmi2GetReal on them need no Python call: the
-slave reads its inputs from the array when it steps or is asked in Python, and writes its
-outputs there whenever they change. The Python list `_values` stays the slave's own store.
+Every value is kept in one store (`Values`: read, write, the inputs, set the outputs), one
+copy of each. What only makes it faster is in fast_path.py and used at three places, marked
+"fast path": get_real and set_real of Reals remember their references, and at
+fmi2ExitInitializationMode the store may be handed to the guard (fast_path.SharedValues).
 
 Value references arrive from pythonfmu as a signed C int, so a reference of 2^31 or more is a
 negative Python int: every access checks that each reference names a variable and refuses
@@ -25,20 +25,16 @@ from __future__ import annotations
 
 import copy
 import ctypes
-import functools
 import math
-import os
-import struct
 import sys
 import warnings
-from pathlib import Path
 
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .. import __version__
-from . import fmu_state
+from . import fast_path, fmu_state
 from .ports import BOOLEAN, INTEGER, REAL, STRING, Port
 
 _VARIABLE_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
@@ -79,18 +75,14 @@ class DynplatSlave(Fmi2Slave):
         self.version = __version__
         ports = cls.ports()
         self._ports = ports
-        self._values = [p.start if p.start is not None else _PYTHON_TYPE[p.type]() for p in ports]
         self._inputs = slice(len(cls.PARAMETERS), len(cls.PARAMETERS) + len(cls.INPUTS))
         self._outputs = slice(self._inputs.stop, len(ports))
+        self._values = Values([p.start if p.start is not None else _PYTHON_TYPE[p.type]() for p in ports],
+                              self._inputs, self._outputs)
         self._phase = _INSTANTIATED
         self._start_time = 0.0
         self.core = None
-        self._real_inputs = frozenset(vr for vr in range(self._inputs.start, self._inputs.stop)
-                                      if ports[vr].type == REAL)
-        self._real_vrs = frozenset(vr for vr, p in enumerate(ports) if p.type == REAL)
-        self._fast_set = (None, None, ())   # set_real's last (vrs, slice or None, range checks)
-        self._fast_get = (None, None)       # get_real's last (vrs, slice or None)
-        self._shared = None                 # the store shared with the guard (_share), or None
+        self._fast = fast_path.FastPath(ports, self._inputs, self._outputs) if fast_path.switched_on() else None
         for port in ports:
             variable = _VARIABLE_CLASS[port.type](
                 port.name, causality=getattr(Fmi2Causality, port.causality),
@@ -145,9 +137,9 @@ class DynplatSlave(Fmi2Slave):
     def _compute_initial_outputs(self) -> None:
         """Build the core from the parameters set so far and put the outputs it gives for
         the inputs set so far into the value store; raises ValueError for bad parameters."""
-        parameters = {p.name: v for p, v in zip(self._ports, self._values) if p.causality == "parameter"}
+        parameters = {p.name: v for p, v in zip(self._ports, self._values.read()) if p.causality == "parameter"}
         self.logging_warnings(self.create, parameters)
-        self._values[self._outputs] = self.initial_outputs(self._values[self._inputs])
+        self._values.set_outputs(*self.initial_outputs(self._values.inputs()))
 
     def _initial_outputs_in_initialization_mode(self, vrs) -> None:
         """FMI 2.0: outputs read in Initialization Mode are the initial unknowns, calculated
@@ -171,7 +163,8 @@ class DynplatSlave(Fmi2Slave):
             self._error(f"initialisation refused: {_reason(e)}")
             return
         self._phase = _STEPPING
-        self._share()
+        if self._fast:  # fast path
+            self._values = self._fast.share(self._values, self.resources, self.MODEL_NAME)
 
     def do_step(self, current_time, step_size):
         if self._phase != _STEPPING:
@@ -180,15 +173,9 @@ class DynplatSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self._error(f"communication step size {step_size} at t = {current_time} must be finite and > 0")
             return True
-        shared = self._shared
-        if shared and shared.n_in:
-            # What the host set through the guard; not copied into `_values`: every reader of the
-            # inputs there (_get, set_real, _get_fmu_state, ...) refreshes them from the store first.
-            inputs = shared.read_inputs()
-        else:
-            inputs = self._values[self._inputs]
+        values = self._values
         try:
-            outputs = self.advance(current_time, step_size, inputs)
+            outputs = self.advance(current_time, step_size, values.inputs())
         except _REFUSALS as e:
             self._error(f"step at t = {current_time} refused: {_reason(e)}")
             return True
@@ -198,64 +185,17 @@ class DynplatSlave(Fmi2Slave):
                     self._error(f"output {port.name} = {value} at t = {current_time + step_size}: "
                                 "the model diverged")
                     return True
-        self._values[self._outputs] = outputs
-        if shared:
-            shared.pack_outputs(*outputs[:shared.n_out])
+        values.set_outputs(*outputs)
         return True
 
     def terminate(self):
         self._phase = _TERMINATED
 
-    # -- the store shared with the guard (module docstring; fmi2_guard.c) -------------------
-    def _share(self):
-        """Offer the guard in front of pythonfmu the Real inputs and the leading Real outputs.
-        Only the guard's own fmi2ExitInitializationMode accepts; a slave run without it (in
-        Python, or in an FMU without the guard) keeps everything in Python."""
-        self._shared = None
-        if not self.resources:
-            return
-        library = Path(self.resources).parent / "binaries" / "linux64" / f"{self.MODEL_NAME}.so"
-        try:  # RTLD_NOLOAD: only the library the host has already loaded
-            share = ctypes.CDLL(str(library), mode=os.RTLD_NOLOAD | os.RTLD_LAZY).dynplat_guard_share
-        except (OSError, AttributeError):
-            return
-        ports, values = self._ports, self._values
-        inputs = range(self._inputs.start, self._inputs.stop)
-        if any(ports[vr].type != REAL for vr in inputs):
-            inputs = range(0)
-        n_out = 0
-        while self._outputs.start + n_out < self._outputs.stop and ports[self._outputs.start + n_out].type == REAL:
-            n_out += 1
-        doubles = ctypes.c_double * len(inputs)
-        c_inputs = doubles(*[float(values[vr]) for vr in inputs])
-        lo = doubles(*[-math.inf if ports[vr].min is None else ports[vr].min for vr in inputs])
-        hi = doubles(*[math.inf if ports[vr].max is None else ports[vr].max for vr in inputs])
-        c_outputs = (ctypes.c_double * n_out)(*[float(v) for v in values[self._outputs][:n_out]])
-        share.restype = ctypes.c_int
-        if share(c_inputs, lo, hi, ctypes.c_size_t(len(inputs)), ctypes.c_uint(self._inputs.start), c_outputs,
-                 ctypes.c_size_t(n_out), ctypes.c_uint(self._outputs.start)):
-            self._shared = _SharedStore(c_inputs, lo, hi, c_outputs)
-
-    def _read_shared(self):
-        """The inputs the host set through the guard, into `_values`."""
-        shared = self._shared
-        if shared and shared.n_in:
-            self._values[self._inputs] = shared.read_inputs()
-
-    def _write_shared(self):
-        """`_values` (inputs and outputs) into the shared store."""
-        shared = self._shared
-        if shared:
-            if shared.n_in:
-                shared.write_inputs(self._values[self._inputs])
-            shared.pack_outputs(*self._values[self._outputs][:shared.n_out])
-
     # -- variable access -----------------------------------------------------------------
     def _get(self, vrs, type_):
         if self._phase == _INITIALIZATION:
             self._initial_outputs_in_initialization_mode(vrs)
-        self._read_shared()
-        ports, values = self._ports, self._values
+        ports, values = self._ports, self._values.read()
         result = []
         for vr in vrs:
             if not 0 <= vr < len(ports):
@@ -269,12 +209,7 @@ class DynplatSlave(Fmi2Slave):
         return result
 
     def _set(self, vrs, values, type_):
-        self._read_shared()
-        self._set_values(vrs, values, type_)
-        self._write_shared()
-
-    def _set_values(self, vrs, values, type_):
-        ports, store, phase = self._ports, self._values, self._phase
+        ports, store, phase = self._ports, self._values.read(), self._phase
         for vr, value in zip(vrs, values):
             if not 0 <= vr < len(ports):
                 self._unknown_reference(vr)
@@ -295,30 +230,19 @@ class DynplatSlave(Fmi2Slave):
                 self._error(f"{port.name} = {value} is above its maximum {port.max}; value refused")
             else:
                 store[vr] = value
+        self._values.write(store)
 
     def _unknown_reference(self, vr):
         self._error(f"value reference {vr % 2 ** 32} is unknown (this model has {len(self._ports)} variables, "
                     f"references 0 to {len(self._ports) - 1}); refused")
 
-    # pythonfmu calls get_real and set_real once per FMI call with fresh lists; a master repeats
-    # the same value references every step. The last such list is remembered with how to
-    # serve it (a slice when the references are consecutive), so the checks per value run once.
-    @staticmethod
-    def _plan(vrs):
-        """slice(first, last + 1) for consecutive ascending references, else None."""
-        return slice(vrs[0], vrs[-1] + 1) if vrs and vrs[-1] - vrs[0] == len(vrs) - 1 and vrs == sorted(vrs) else None
-
     def get_real(self, vrs):
-        if self._phase == _INITIALIZATION:
-            return self._get(vrs, REAL)
-        known, plan = self._fast_get
-        if vrs != known:
-            if not self._real_vrs.issuperset(vrs):
-                return self._get(vrs, REAL)
-            known, plan = self._fast_get = (list(vrs), self._plan(vrs))
-        self._read_shared()
-        values = self._values
-        return values[plan] if plan is not None else [values[vr] for vr in vrs]
+        fast = self._fast  # fast path
+        if fast and self._phase != _INITIALIZATION:
+            values = fast.get_real(vrs, self._values)
+            if values is not None:
+                return values
+        return self._get(vrs, REAL)
 
     def get_integer(self, vrs):
         return self._get(vrs, INTEGER)
@@ -330,27 +254,9 @@ class DynplatSlave(Fmi2Slave):
         return self._get(vrs, STRING)
 
     def set_real(self, vrs, values):
-        known, plan, ranges = self._fast_set
-        if vrs != known:
-            if not self._real_inputs.issuperset(vrs):
-                return self._set(vrs, values, REAL)
-            ports = self._ports
-            ranges = tuple((j, -math.inf if ports[vr].min is None else ports[vr].min,
-                            math.inf if ports[vr].max is None else ports[vr].max)
-                           for j, vr in enumerate(vrs) if ports[vr].min is not None or ports[vr].max is not None)
-            known, plan, ranges = self._fast_set = (list(vrs), self._plan(vrs), ranges)
-        # A value that is not finite (or a sum that overflowed) or out of range: _set checks each
-        # value, reports and refuses the bad ones.
-        if not math.isfinite(sum(values)) or ranges and any(not lo <= values[j] <= hi for j, lo, hi in ranges):
-            return self._set(vrs, values, REAL)
-        self._read_shared()
-        store = self._values
-        if plan is not None:
-            store[plan] = values
-        else:
-            for vr, value in zip(vrs, values):
-                store[vr] = value
-        self._write_shared()
+        fast = self._fast  # fast path
+        if not (fast and fast.set_real(vrs, values, self._values)):
+            self._set(vrs, values, REAL)
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, INTEGER)
@@ -363,8 +269,7 @@ class DynplatSlave(Fmi2Slave):
 
     # -- FMU state: everything that evolves, not only the registered variables ------------
     def _get_fmu_state(self):
-        self._read_shared()
-        return copy.deepcopy({"values": self._values, "phase": self._phase,
+        return copy.deepcopy({"values": self._values.read(), "phase": self._phase,
                               "start_time": self._start_time, "core": self.core})
 
     def _set_fmu_state(self, state):
@@ -373,9 +278,8 @@ class DynplatSlave(Fmi2Slave):
                         "the instance keeps its current state")
             return
         state = copy.deepcopy(state)
-        self._values, self._phase = state["values"], state["phase"]
-        self._start_time, self.core = state["start_time"], state["core"]
-        self._write_shared()
+        self._values.write(state["values"])
+        self._phase, self._start_time, self.core = state["phase"], state["start_time"], state["core"]
 
     # pythonfmu calls these two on the class (no instance to log to), and a raise there would
     # end the instance with fmi2Fatal. The guard has already refused bytes that fail its own
@@ -437,23 +341,30 @@ def _reason(error: Exception) -> str:
     return str(error) if isinstance(error, ValueError) else f"{type(error).__name__} ({error}) in the model"
 
 
-class _SharedStore:
-    """The C arrays a slave shares with the guard (the guard keeps pointers into them, so
-    they live as long as the slave) and fast copies in and out of them."""
+class Values:
+    """Every variable's value by value reference, in one list: a slave's value store.
 
-    __slots__ = ("arrays", "n_in", "n_out", "read_inputs", "pack_outputs", "_pack_inputs", "_inputs")
+    read() gives the list, which the caller may change only to write() it back; inputs()
+    and set_outputs(*outputs) are the step's access. fast_path.SharedValues has the same
+    interface."""
 
-    def __init__(self, inputs, lo, hi, outputs):
-        self.arrays = (inputs, lo, hi, outputs)
-        self._inputs = inputs
-        self.n_in, self.n_out = len(inputs), len(outputs)
-        self.read_inputs = memoryview(inputs).cast("B").cast("d").tolist if self.n_in else list
-        self._pack_inputs = struct.Struct(f"{self.n_in}d").pack_into
-        # pack_outputs(*values): the n_out leading Real outputs into the array (no Python frame per step).
-        self.pack_outputs = functools.partial(struct.Struct(f"{self.n_out}d").pack_into, outputs, 0)
+    __slots__ = ("_list", "_inputs", "_outputs")
 
-    def write_inputs(self, values):
-        self._pack_inputs(self._inputs, 0, *values)
+    def __init__(self, values: list, inputs: slice, outputs: slice):
+        self._list, self._inputs, self._outputs = values, inputs, outputs
+
+    def read(self) -> list:
+        return self._list
+
+    def write(self, values: list) -> None:
+        if values is not self._list:
+            self._list[:] = values
+
+    def inputs(self) -> list:
+        return self._list[self._inputs]
+
+    def set_outputs(self, *outputs) -> None:
+        self._list[self._outputs] = outputs
 
 
 def changed_step(h: float, designed_for: float) -> bool:

@@ -1,0 +1,163 @@
+"""Speed only: what the slave (slave.py) does faster when the fast path is on. Nothing here
+changes what a call returns or refuses; DYNPLAT_FMU_GUARD_FAST_PATH=0 in the environment when
+an instance is created switches it off for that instance, as it switches off the guard's
+(build/guard/fast_path.c), and every access then takes the slave's checked path.
+
+Two parts, each used by the slave through one call:
+
+- `FastPath.get_real` / `set_real`: pythonfmu calls these once per FMI call with fresh lists,
+  and a master repeats the same value references every step. The last such list is remembered
+  with how to serve it (a slice when the references are consecutive), so the checks per
+  reference run once.
+- `FastPath.share`: the guard's shared Real store. Every FMI call into pythonfmu builds Python
+  lists and calls a Python method (about 2 us); in the guard, an fmi2SetReal of Real inputs and
+  an fmi2GetReal of the leading Real outputs need none once the slave has handed the guard two
+  C arrays for them (dynplat_guard_share, only inside the guard's fmi2ExitInitializationMode).
+  `SharedValues` then replaces the slave's value store: those values live in the arrays only,
+  the others in its list, so there is one copy of each value.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import math
+import operator
+import os
+import struct
+from pathlib import Path
+
+from .ports import REAL
+
+
+def switched_on() -> bool:
+    """False when DYNPLAT_FMU_GUARD_FAST_PATH=0, read as the guard reads it."""
+    return os.environ.get("DYNPLAT_FMU_GUARD_FAST_PATH") != "0"
+
+
+def _plan(vrs):
+    """slice(first, last + 1) for consecutive ascending references, else None."""
+    return slice(vrs[0], vrs[-1] + 1) if vrs and vrs[-1] - vrs[0] == len(vrs) - 1 and vrs == sorted(vrs) else None
+
+
+class FastPath:
+    """One slave's fast path, for its ports (value reference = index) and the slices of its
+    inputs and outputs in that order."""
+
+    __slots__ = ("_ports", "_inputs", "_outputs", "_real_inputs", "_real_vrs", "_get", "_set")
+
+    def __init__(self, ports, inputs: slice, outputs: slice):
+        self._ports, self._inputs, self._outputs = ports, inputs, outputs
+        self._real_inputs = frozenset(vr for vr in range(inputs.start, inputs.stop) if ports[vr].type == REAL)
+        self._real_vrs = frozenset(vr for vr, p in enumerate(ports) if p.type == REAL)
+        self._get = (None, None)      # get_real's last (vrs, slice or None)
+        self._set = (None, None, ())  # set_real's last (vrs, slice or None, range checks)
+
+    def get_real(self, vrs, store):
+        """The values at vrs in store (the slave's value store), or None unless every
+        reference names a Real variable (the slave's checked path then answers)."""
+        known, plan = self._get
+        if vrs != known:
+            if not self._real_vrs.issuperset(vrs):
+                return None
+            known, plan = self._get = (list(vrs), _plan(vrs))
+        values = store.read()
+        return values[plan] if plan is not None else [values[vr] for vr in vrs]
+
+    def set_real(self, vrs, values, store) -> bool:
+        """Whether values went into store at vrs: False, with nothing stored, unless every
+        reference names a Real input and every value is finite and within its range."""
+        known, plan, ranges = self._set
+        if vrs != known:
+            if not self._real_inputs.issuperset(vrs):
+                return False
+            ports = self._ports
+            ranges = tuple((j, -math.inf if ports[vr].min is None else ports[vr].min,
+                            math.inf if ports[vr].max is None else ports[vr].max)
+                           for j, vr in enumerate(vrs) if ports[vr].min is not None or ports[vr].max is not None)
+            known, plan, ranges = self._set = (list(vrs), _plan(vrs), ranges)
+        # sum: not finite when a value is not (or when the sum overflows: then the checked path decides)
+        if not math.isfinite(sum(values)) or ranges and any(not lo <= values[j] <= hi for j, lo, hi in ranges):
+            return False
+        current = store.read()
+        if plan is not None:
+            current[plan] = values
+        else:
+            for vr, value in zip(vrs, values):
+                current[vr] = value
+        store.write(current)
+        return True
+
+    def share(self, store, resources: str, model_name: str):
+        """store as a `SharedValues` the guard reads and writes, or store itself when no
+        guard takes it (a slave run in Python, an FMU without the guard, the guard's fast
+        path switched off). Called in the slave's fmi2ExitInitializationMode."""
+        if not resources:
+            return store
+        library = Path(resources).parent / "binaries" / "linux64" / f"{model_name}.so"
+        try:  # RTLD_NOLOAD: only the library the host has already loaded
+            share = ctypes.CDLL(str(library), mode=os.RTLD_NOLOAD | os.RTLD_LAZY).dynplat_guard_share
+        except (OSError, AttributeError):
+            return store
+        ports, outputs = self._ports, self._outputs
+        inputs = self._inputs
+        if any(ports[vr].type != REAL for vr in range(inputs.start, inputs.stop)):  # the guard shares one run of Reals
+            inputs = slice(inputs.start, inputs.start)
+        n_out = 0
+        while outputs.start + n_out < outputs.stop and ports[outputs.start + n_out].type == REAL:
+            n_out += 1
+        shared = SharedValues(store.read(), self._inputs, inputs, outputs, n_out)
+        bounds = [ports[vr] for vr in range(inputs.start, inputs.stop)]
+        doubles = ctypes.c_double * len(bounds)
+        lo = doubles(*[-math.inf if p.min is None else p.min for p in bounds])
+        hi = doubles(*[math.inf if p.max is None else p.max for p in bounds])
+        share.restype = ctypes.c_int
+        if not share(shared.c_inputs, lo, hi, ctypes.c_size_t(len(bounds)), ctypes.c_uint(inputs.start),
+                     shared.c_outputs, ctypes.c_size_t(n_out), ctypes.c_uint(outputs.start)):
+            return store
+        shared.bounds = (lo, hi)
+        return shared
+
+
+class SharedValues:
+    """A slave's value store (the interface of slave.py's `Values`) whose Real inputs and
+    leading Real outputs are in C arrays shared with the guard, which keeps pointers into them
+    (and into `bounds`): they live as long as this store, and the store as long as the slave.
+    The list holds every other value and None in the shared places."""
+
+    __slots__ = ("inputs", "set_outputs", "c_inputs", "c_outputs", "bounds", "_list", "_in", "_out", "_tail",
+                 "_pack_inputs", "_pack_outputs", "_read_inputs", "_read_outputs")
+
+    def __init__(self, values: list, inputs: slice, shared_inputs: slice, outputs: slice, n_out: int):
+        """values: every variable's; inputs and outputs: their slices; shared_inputs: inputs,
+        or an empty slice when they are not all Real; n_out: how many outputs are shared."""
+        n_in = shared_inputs.stop - shared_inputs.start
+        self._in, self._out = shared_inputs, slice(outputs.start, outputs.start + n_out)
+        self._tail = slice(self._out.stop, outputs.stop)
+        self.c_inputs, self.c_outputs = (ctypes.c_double * n_in)(), (ctypes.c_double * n_out)()
+        self._pack_inputs = functools.partial(struct.Struct(f"{n_in}d").pack_into, self.c_inputs, 0)
+        self._pack_outputs = functools.partial(struct.Struct(f"{n_out}d").pack_into, self.c_outputs, 0)
+        self._read_inputs = memoryview(self.c_inputs).cast("B").cast("d").tolist
+        self._read_outputs = memoryview(self.c_outputs).cast("B").cast("d").tolist
+        self._list = [None] * len(values)
+        # Both called once per step: C callables where they can be, so no Python frame.
+        self.inputs = self._read_inputs if n_in else functools.partial(operator.getitem, self._list, inputs)
+        self.set_outputs = self._pack_outputs if self._tail.start == self._tail.stop else self._set_outputs_and_tail
+        self.write(values)
+
+    def _set_outputs_and_tail(self, *outputs):
+        n_out = self._out.stop - self._out.start
+        self._pack_outputs(*outputs[:n_out])
+        self._list[self._tail] = outputs[n_out:]
+
+    def read(self) -> list:
+        values = self._list.copy()
+        values[self._in] = self._read_inputs()
+        values[self._out] = self._read_outputs()
+        return values
+
+    def write(self, values: list) -> None:
+        self._pack_inputs(*values[self._in])
+        self._pack_outputs(*values[self._out])
+        self._list[:] = values
+        self._list[self._in] = [None] * (self._in.stop - self._in.start)
+        self._list[self._out] = [None] * (self._out.stop - self._out.start)
