@@ -11,9 +11,10 @@ in place, so nothing already computed is lost. Warnings the core raises while it
 redesigned for a new step (a filter cut-off lowered below Nyquist) are logged as fmi2Warning.
 
 Every value is kept in one store (`Values`: read, write, the inputs, set the outputs), one
-copy of each. What only makes it faster is in fast_path.py and used at three places, marked
-"fast path": get_real and set_real of Reals remember their references, and at
-fmi2ExitInitializationMode the store may be handed to the guard (fast_path.SharedValues).
+copy of each. What only makes it faster is in fast_path.py (`_fast`, None when switched off)
+and used at three places, marked "fast path": get_real and set_real of Reals remember their
+references, and fmi2ExitInitializationMode may hand the store to the guard
+(fast_path.SharedValues).
 
 Value references arrive from pythonfmu as a signed C int, so a reference of 2^31 or more is a
 negative Python int: every access checks that each reference names a variable and refuses
