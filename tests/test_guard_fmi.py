@@ -255,6 +255,7 @@ def _run(hosts, model, steps=150):
             rows.append(h.get(parameter, *real_in, *real_out))
             h.fmu.setFMUstate(state)
             h.fmu.freeFMUstate(state)
+            rows.append(h.get(*real_in, *real_out))
         h.fmu.setReal(real_in, [0.9 + 1e-3 * k * (i % 3) for i in range(len(real_in))])
         h.fmu.doStep(k * H, H)
         rows.append(h.get(*real_out) + (h.fmu.getBoolean(bool_out) if bool_out else []))
