@@ -3,7 +3,7 @@ changes what a call returns or refuses; DYNPLAT_FMU_GUARD_FAST_PATH=0 in the env
 an instance is created switches it off for that instance, as it switches off the guard's
 (build/guard/fast_path.c), and every access then takes the slave's checked path.
 
-Two parts, each used by the slave through one call:
+Two parts, which the slave calls through the three methods of its `FastPath`:
 
 - `FastPath.get_real` / `set_real`: pythonfmu calls these once per FMI call with fresh lists,
   and a master repeats the same value references every step. The last such list is remembered
@@ -30,7 +30,7 @@ from .ports import REAL
 
 
 def switched_on() -> bool:
-    """False when DYNPLAT_FMU_GUARD_FAST_PATH=0, read as the guard reads it."""
+    """False when DYNPLAT_FMU_GUARD_FAST_PATH=0 (the variable the guard reads)."""
     return os.environ.get("DYNPLAT_FMU_GUARD_FAST_PATH") != "0"
 
 
