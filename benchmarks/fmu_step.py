@@ -18,7 +18,8 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from dynplat_fmu.build.fmu import FMU_CLASSES, build_all
+from dynplat_fmu.fmi.registry import FMU_CLASSES
+from dynplat_fmu.fmu.package import build_all
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
 

@@ -27,7 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_importers import CHECKER, FMUSIM, HOSTS, STEPS, Hosts  # noqa: E402
 
-from dynplat_fmu.build.fmu import FMU_CLASSES, build_all  # noqa: E402
+from dynplat_fmu.fmi.registry import FMU_CLASSES  # noqa: E402
+from dynplat_fmu.fmu.package import build_all  # noqa: E402
 
 
 def _how(code: int) -> str:

@@ -8,9 +8,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-import sysconfig
 from pathlib import Path
 
+from .compliance import main as validate_main
+from .export.container import CONTAINER_NAME, build_container
+from .export.crosscheck import write_cross_check
+from .export.osp import write_osp_model_descriptions, write_osp_system_structure
+from .export.readme_tables import update_readme
+from .fmi.registry import FMU_CLASSES
+from .fmu.environment import python_environment
+from .fmu.package import build_fmu
+from .master import Interrupted, SimulationError, UserInputError, simulate, whole_steps
+from .metrics import evaluate, load
+from .plots import plot
+from .scenarios import scenarios
+from .ssp.reader import read_ssp
+from .ssp.writer import SspError, pack_ssp, write_sources
 REPO_SSP = Path("ssp")
 
 
@@ -26,7 +39,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build(args) -> None:
-    from .build.fmu import FMU_CLASSES, build_fmu
     names = args.fmu or list(FMU_CLASSES)
     unknown = [n for n in names if n not in FMU_CLASSES]
     if unknown:
@@ -36,13 +48,9 @@ def _build(args) -> None:
         built[name] = build_fmu(name, Path(args.output_dir))
         print(f"built {built[name]}")
     if not args.fmu:
-        from .build.osp import write_osp_model_descriptions
         write_osp_model_descriptions(Path(args.output_dir))
         print(f"wrote {args.output_dir}/<Model>_OspModelDescription.xml")
     if not args.fmu and not args.no_ssp:
-        from .build.osp import write_osp_system_structure
-        from .scenarios import scenarios
-        from .ssp.writer import pack_ssp, write_sources
         ssp_dir = Path(args.ssp_dir)
         for name, system in scenarios().items():
             write_sources(system, ssp_dir / name)
@@ -50,19 +58,15 @@ def _build(args) -> None:
             write_osp_system_structure(system, Path(args.output_dir), Path(args.output_dir) / "osp" / name)
         print(f"wrote {args.output_dir}/osp/<scenario>/OspSystemStructure.xml")
     if args.cross_check:
-        from .build.crosscheck import write_cross_check
         files = write_cross_check(Path(args.output_dir), Path(args.cross_check))
         print(f"wrote {len(files)} cross-check files under {args.cross_check}")
     if args.container:
-        from .build.container import CONTAINER_NAME, build_container
-        from .scenarios import scenarios
         if args.container not in scenarios():
             raise UserError(f"unknown scenario {args.container!r}; see 'dynplat scenarios'")
         path = build_container(scenarios()[args.container], Path(args.output_dir),
                                Path(args.output_dir) / f"{CONTAINER_NAME}.fmu")
         print(f"built {path} (scenario {args.container})")
     if args.readme:
-        from .build.docs import update_readme
         readme = Path(args.readme)
         if not readme.is_file():
             raise UserError(f"no README at {readme}")
@@ -80,7 +84,6 @@ def _parse_sets(items: list[str]) -> dict:
 
 
 def _simulate(args) -> None:
-    from .master import simulate
     ssp = Path(args.ssp)
     if not ssp.exists():
         raise UserError(f"no such SSP archive or folder: {ssp}")
@@ -88,8 +91,6 @@ def _simulate(args) -> None:
     step = args.step_size
     decimation = args.decimation
     if args.output_interval is not None:
-        from .master import whole_steps
-        from .ssp.reader import read_ssp
         if step is None:
             with read_ssp(ssp, require_fmus=False) as loaded:
                 step = loaded.system.step_size
@@ -103,14 +104,11 @@ def _simulate(args) -> None:
 
 
 def _scenario_of(ssp: Path):
-    from .ssp.reader import read_ssp
     with read_ssp(ssp, require_fmus=False) as loaded:
         return loaded.system
 
 
 def _plot_result(result: Path, system, plot_file, show):
-    from .metrics import load
-    from .plots import plot
     plot(load(result), system, Path(plot_file) if plot_file else None, show)
     if plot_file:
         print(f"wrote {plot_file}")
@@ -135,14 +133,11 @@ def _info(args) -> None:
 
 
 def _scenarios(args) -> None:
-    from .scenarios import scenarios
     for name, system in scenarios().items():
         print(f"{name:16s} {system.stop_time:6g} s  {system.description}")
 
 
 def _metrics(args) -> None:
-    from .metrics import evaluate, load
-    from .scenarios import scenarios
     if args.scenario not in scenarios():
         raise UserError(f"unknown scenario {args.scenario!r}; see 'dynplat scenarios'")
     for path in filter(None, (args.result, args.reference)):
@@ -159,7 +154,6 @@ def _metrics(args) -> None:
 
 
 def _plot(args) -> None:
-    from .scenarios import scenarios
     if args.scenario not in scenarios():
         raise UserError(f"unknown scenario {args.scenario!r}; see 'dynplat scenarios'")
     if not Path(args.result).is_file():
@@ -167,17 +161,7 @@ def _plot(args) -> None:
     _plot_result(Path(args.result), scenarios()[args.scenario], args.output or f"{args.scenario}.png", False)
 
 
-def python_environment() -> dict[str, str]:
-    """What a non-Python host needs to run pythonfmu FMUs with this Python."""
-    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
-    library = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
-    paths = sysconfig.get_paths()
-    site = list(dict.fromkeys([paths["purelib"], paths["platlib"]]))  # differ on lib64 systems
-    return {"LD_PRELOAD": str(libdir / library), "PYTHONHOME": sys.base_prefix, "PYTHONPATH": ":".join(site)}
-
-
 def _validate(args) -> None:
-    from .compliance import main as validate_main
     paths = args.paths or sorted(map(str, Path("fmus").glob("*.fmu"))) + sorted(map(str, REPO_SSP.glob("*.ssp")))
     if not paths:
         raise UserError("nothing to validate: no fmus/*.fmu or ssp/*.ssp (run dynplat build) and no paths given")
@@ -261,8 +245,6 @@ def main(argv: list[str] | None = None) -> int:
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
 
     args = parser.parse_args(argv)
-    from .master import Interrupted, SimulationError, UserInputError
-    from .ssp.writer import SspError
     try:
         args.run(args)
     except (UserError, UserInputError, SspError) as e:

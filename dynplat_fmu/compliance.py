@@ -126,7 +126,7 @@ class _Instance:
     def __init__(self, fmu: "_Fmu", name: str, guid: str | None = None):
         from fmpy.fmi2 import FMU2Slave
 
-        from .host_callbacks import callback_functions
+        from .fmu.host_callbacks import callback_functions
         _Instance._next_env += 1
         self.env = _Instance._next_env
         self.fmu = fmu
@@ -380,8 +380,8 @@ def _dimension_text(exponents: tuple[int, ...], factor: float = 1.0) -> str:
 def _product_ports(fmu: _Fmu):
     """The port table of one of the product's own FMUs (by its dynplat-fmu annotation and model
     name), or None for any other FMU."""
-    from .build.fmu import FMU_CLASSES, slave_class
-    from .build.model_description import VENDOR_TOOL
+    from .fmi.registry import FMU_CLASSES, slave_class
+    from .fmu.model_description import VENDOR_TOOL
     if fmu.xml.find(f"VendorAnnotations/Tool[@name='{VENDOR_TOOL}']") is None or fmu.md.modelName not in FMU_CLASSES:
         return None
     return slave_class(fmu.md.modelName).ports()
@@ -391,7 +391,7 @@ def _unit_dimensions(fmu: _Fmu):
     """Declared units against what the behaviour implies: SI unit names defined as what they
     are, a derivative's unit that of its signal per second (x, x_dot/x_rate, x_ddot), and for
     the product's FMUs the unit the code computes in (their port tables)."""
-    from .build.model_description import UNITS
+    from .fmi.ports import UNITS
     from .fmi.ports import REAL
     defs, type_units = _unit_definitions(fmu), _type_units(fmu)
     problems = []
@@ -1135,7 +1135,7 @@ def _compliance_checker(path: Path, checker: Path, workdir: Path) -> list[CheckR
     of its own. Warnings are listed in the summary; they do not fail it."""
     from fmpy import read_model_description
 
-    from .cli import python_environment
+    from .fmu.environment import python_environment
     target, name = path.name, "FMU Compliance Checker"
     if not checker.is_file():
         return [CheckResult(target, name, False, f"{checker}: no such file (give --checker PATH or set {CHECKER_ENV})")]
@@ -1351,7 +1351,7 @@ def validate_paths(paths: list[Path], checker: Path | None = None, isolate: bool
                 else:
                     results.append(CheckResult(p.name, "type", False, f"{p}: neither an .fmu nor an .ssp"))
         finally:
-            from .host_callbacks import restore_console_logger
+            from .fmu.host_callbacks import restore_console_logger
             restore_console_logger()
     return results
 

@@ -12,6 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .core.block_parts import HatParameters
+from .core.equilibrium import MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, steady_heave_drift
+from .core.kinematics import jacobian
+from .core.parameters import PlatformParameters
+from .scenarios import RIG_HAT_ERRORS, RIG_PLATFORM_ACCEL_OFFSET
 BASE_OMEGA = 6.0                          # rad/s, the paper's base frequency
 M_P, J_P, PAYLOAD = 9.1392, 0.37326, 2.0  # plant truth (Table 1) and the fig12 payload, kg / kg m^2
 
@@ -80,8 +85,6 @@ def high_frequency_rms(result, name, t0, t1, omega=BASE_OMEGA):
 
 
 def _sink_rate_expected():
-    from .core.kinematics import jacobian
-    from .core.parameters import PlatformParameters
     p = PlatformParameters()
     n_z = jacobian(0, 0, 0, 0, p.R, p.a, p.h)[0][0]
     return p.M_P * p.g / (2 * n_z ** 2 * p.c_v)
@@ -94,9 +97,6 @@ FIG13_DRIFT_RATIO = 1.5
 def _rig_drift_expected():
     """Analytic steady heave drift (m/s) of fig13 and fig14 from the scenario parameters
     (core/equilibrium.steady_heave_drift: quasi-static, frictionless, base at rest)."""
-    from .core.block_parts import HatParameters
-    from .core.equilibrium import MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, steady_heave_drift
-    from .scenarios import RIG_HAT_ERRORS, RIG_PLATFORM_ACCEL_OFFSET
     hats = HatParameters()
     for name, error in RIG_HAT_ERRORS.items():
         hats = hats.scaled(1.0 + error, [name])

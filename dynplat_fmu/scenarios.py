@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .build.fmu import FMU_CLASSES, slave_class
+from .fmi.registry import FMU_CLASSES, slave_class
 from .fmi.ports import REAL
 from .ssp.model import Component, Connection, Connector, Event, Parameter, System
 from .ssp.writer import without_unconnected_inputs

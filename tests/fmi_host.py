@@ -4,7 +4,7 @@ from __future__ import annotations
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE
 
-from dynplat_fmu.host_callbacks import callback_functions
+from dynplat_fmu.fmu.host_callbacks import callback_functions
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 

@@ -2,7 +2,7 @@
 that dlopens binaries/linux64/Platform.so and runs it (here 1 s at the static voltage,
 recording x and F1; tests/test_importers.py runs every FMU in it).
 
-It runs with the environment `dynplat env` prints (dynplat_fmu.cli.python_environment()):
+It runs with the environment `dynplat env` prints (dynplat_fmu.fmu.environment.python_environment()):
 LD_PRELOAD of libpython (pythonfmu's binary does not link it), PYTHONHOME, PYTHONPATH.
 Without LD_PRELOAD the guard library cannot load pythonfmu's binary (undefined symbol
 _Py_NoneStruct): fmi2Instantiate logs that as fmi2Fatal and returns NULL.
@@ -19,7 +19,7 @@ import fmpy
 import pytest
 from fmpy import extract, read_model_description
 
-from dynplat_fmu.cli import python_environment
+from dynplat_fmu.fmu.environment import python_environment
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
 FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"   # the standard fmi2FunctionTypes.h, fmi2TypesPlatform.h

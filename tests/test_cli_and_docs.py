@@ -4,7 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from dynplat_fmu.build.docs import update_readme
+from dynplat_fmu.export.readme_tables import update_readme
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -15,7 +15,7 @@ import pytest
 from lxml import etree
 
 from dynplat_fmu import compliance
-from dynplat_fmu.build.guard import FMI2_HEADERS, find_c_compiler
+from dynplat_fmu.fmu.guard import FMI2_HEADERS, find_c_compiler
 from dynplat_fmu.compliance import CheckResult, find_checker, main, validate_paths, write_junit
 
 pytestmark = pytest.mark.skipif(find_c_compiler() is None, reason="no C compiler to build the FMUs")

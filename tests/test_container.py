@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from dynplat_fmu.build.container import build_container
+from dynplat_fmu.export.container import build_container
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.master import simulate
 from dynplat_fmu.metrics import load

@@ -8,8 +8,8 @@ from fmpy.util import read_csv, read_ref_opt_file, write_csv
 
 import fmpy
 from dynplat_fmu import __version__
-from dynplat_fmu.build.crosscheck import DECIMATION, write_cross_check
-from dynplat_fmu.build.fmu import FMU_CLASSES
+from dynplat_fmu.export.crosscheck import DECIMATION, write_cross_check
+from dynplat_fmu.fmi.registry import FMU_CLASSES
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from urllib.parse import unquote, urlsplit
 
 import pytest
 
-from dynplat_fmu.build.fmu import FMU_CLASSES
+from dynplat_fmu.fmi.registry import FMU_CLASSES
 from fmi_abuse import (CO_SIMULATION, ERROR, ERROR_STATE, FUNCTIONS, INITIALIZATION, INSTANTIATED, MODEL_EXCHANGE,
                        OK, ODD_FOLDER, STEP_COMPLETE, TERMINATED, URI_VARIANTS, Instance, ModelInfo, Oracle,
                        Session, candidate_calls, prepare_folders, run_suite, slice_calls)

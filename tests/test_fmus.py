@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from dynplat_fmu.build.fmu import FMU_CLASSES
+from dynplat_fmu.fmi.registry import FMU_CLASSES
 from dynplat_fmu.core.base_motion import IrregularSea
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel

@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from dynplat_fmu.build import guard
-from dynplat_fmu.build.guard import PYTHONFMU_BINARY, compile_guard, find_c_compiler
+from dynplat_fmu.fmu import guard
+from dynplat_fmu.fmu.guard import PYTHONFMU_BINARY, compile_guard, find_c_compiler
 
 pytestmark = pytest.mark.skipif(find_c_compiler() is None, reason="no C compiler to build the guard library")
 

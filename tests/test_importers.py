@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
 
-from dynplat_fmu.build.fmu import FMU_CLASSES
+from dynplat_fmu.fmi.registry import FMU_CLASSES
 from test_c_host import compile_host, host_environment, rows
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""libcosim (OSP) runs the product's systems: the SSP archive unchanged, and the OSP files of build/osp.py.
+"""libcosim (OSP) runs the product's systems: the SSP archive unchanged, and the OSP files of export/osp.py.
 
 libcosim runs in a subprocess (as in test_ssp.py), so it never shares a process with fmpy.
 """
@@ -13,9 +13,9 @@ from lxml import etree
 
 pytest.importorskip("libcosimpy")
 
-from dynplat_fmu.build.osp import (OSP_MD_NS, OSP_SS_NS, QUANTITY, variable_groups,  # noqa: E402
+from dynplat_fmu.export.osp import (OSP_MD_NS, OSP_SS_NS, QUANTITY, variable_groups,  # noqa: E402
                                    write_osp_model_descriptions, write_osp_system_structure)
-from dynplat_fmu.build.fmu import FMU_CLASSES, slave_class  # noqa: E402
+from dynplat_fmu.fmi.registry import FMU_CLASSES, slave_class  # noqa: E402
 from dynplat_fmu.master import simulate  # noqa: E402
 from dynplat_fmu.metrics import load  # noqa: E402
 from dynplat_fmu.scenarios import scenarios  # noqa: E402

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from dynplat_fmu.build.fmu import build_fmu, slave_class
+from dynplat_fmu.fmi.registry import slave_class
+from dynplat_fmu.fmu.package import build_fmu
 from dynplat_fmu.ssp.model import (BOOLEAN, Component, Connection, Event, LinearTransformation,
                                    Parameter, System, Unit, conversion)
 from dynplat_fmu.ssp.reader import (SspError, read_ssp, validate_ssd, validate_ssp,

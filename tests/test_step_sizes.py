@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from dynplat_fmu.build.fmu import FMU_CLASSES
+from dynplat_fmu.fmi.registry import FMU_CLASSES
 
 STEPS = (1e-300, 1e-12, 1e-6, 1e-3, 0.3, 1e3, 1e9, 1e300)
 NORMAL_STEP = 1.0 / 1500.0

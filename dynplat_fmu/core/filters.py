@@ -28,7 +28,6 @@ import math
 import warnings
 
 import numpy as np
-from scipy import signal
 
 
 class SosFilter:
@@ -76,6 +75,13 @@ class SosFilter:
             u = y
         return u
 
+
+
+def _butter(*args, **kwargs):
+    """scipy.signal.butter, imported on first use: importing scipy.signal takes about 0.9 s, which
+    every process that merely imports a core module (the CLI, a report) would otherwise pay."""
+    from scipy import signal
+    return signal.butter(*args, **kwargs)
 
 def step_biquad_pair(biquads, u1: float, u2: float) -> tuple[float, float]:
     """Two one-section filters, given as their biquad() views, stepped on u1 and u2: the
@@ -157,7 +163,7 @@ def butterworth_sections(order: int, cutoff_hz: float, sample_time: float,
     tuple of tuple of float
         One row (b0, b1, b2, 1, a1, a2) per section, normalised by its a0.
     """
-    sos = signal.butter(order, cutoff_hz, btype=kind, output="sos", fs=1.0 / sample_time)
+    sos = _butter(order, cutoff_hz, btype=kind, output="sos", fs=1.0 / sample_time)
     return tuple(tuple(float(c) / float(row[3]) for c in row) for row in sos)
 
 
@@ -304,7 +310,7 @@ def analog_butterworth_poles(order: int, cutoff_hz: float) -> list[complex]:
     list of complex
         The poles in rad/s; the low-pass is prod(-p_k / (s - p_k)).
     """
-    _, poles, _ = signal.butter(order, 2.0 * math.pi * cutoff_hz, analog=True, output="zpk")
+    _, poles, _ = _butter(order, 2.0 * math.pi * cutoff_hz, analog=True, output="zpk")
     return [complex(p) for p in poles]
 
 
@@ -327,7 +333,7 @@ def analog_butterworth(order: int, cutoff_hz: float) -> tuple[np.ndarray, np.nda
     """
     if order == 0:
         return np.array([1.0]), np.array([1.0])
-    num, den = signal.butter(order, 2.0 * math.pi * cutoff_hz, analog=True)
+    num, den = _butter(order, 2.0 * math.pi * cutoff_hz, analog=True)
     return np.atleast_1d(num), den
 
 

@@ -18,7 +18,7 @@ Layout (integers little-endian)::
 
 The total length must be exactly 20 + N + L. The identity must be the decoding model's
 own: the code bundle names the bundled sources (model, version and source hash, see
-build/fmu.py), so a state is only restored by the code whose object layout wrote it.
+fmu/package.py), so a state is only restored by the code whose object layout wrote it.
 
 Payload: JSON of the state, each value encoded as
 

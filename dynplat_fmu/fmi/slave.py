@@ -383,7 +383,7 @@ def restore_namespace_reference(namespace: dict) -> None:
 
     Its loader DECREFs the borrowed PyModule_GetDict result once per fmi2Instantiate, so
     without this the namespace is freed after a few instances (crash or "module has no
-    attribute"). The entry module calls it each time the loader executes it (build/fmu.py).
+    attribute"). The entry module calls it each time the loader executes it (fmu/package.py).
     """
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
 

@@ -14,6 +14,7 @@ import signal
 import threading
 from pathlib import Path
 
+from ..ssp.reader import read_ssp
 from .algorithm import GaussSeidel, Jacobi, stepping_order
 from .execution import Execution, SimulationError, UserInputError
 from .manipulators import EventSchedule
@@ -110,7 +111,6 @@ def simulate(ssp: str | Path, output_file: str | Path = "result.csv", *, stop_ti
         recorder = CsvRecorder(Path(output_file), decimation)
     except ValueError as e:
         raise UserInputError(str(e)) from None
-    from ..ssp.reader import read_ssp
     with read_ssp(ssp) as loaded, _StopRequests() as stop_requests:
         system = loaded.system
         if stop_time is not None or step_size is not None:

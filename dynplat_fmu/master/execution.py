@@ -41,8 +41,8 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE, fmi2True
 
-from ..build.model_description import VENDOR_TOOL
-from ..host_callbacks import callback_functions, restore_console_logger
+from ..fmu.model_description import VENDOR_TOOL
+from ..fmu.host_callbacks import callback_functions, restore_console_logger
 from ..ssp.model import BASE_UNITS, BOOLEAN, INTEGER, REAL, STRING, System, Unit, conversion
 
 _STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-REAL, INTEGER, BOOLEAN, STRING = "Real", "Integer", "Boolean", "String"
+from ..fmi.ports import BOOLEAN, INTEGER, REAL, STRING  # noqa: F401  (the SSP types are FMI's)
 
 # The exponents of an ssc:BaseUnit (and of FMI 2.0's BaseUnit), in this order.
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")

@@ -34,6 +34,7 @@ from pathlib import Path, PurePosixPath
 from lxml import etree
 
 from .. import __version__
+from ..fmi.ports import UNITS
 from .model import BOOLEAN, INTEGER, REAL, STRING, Component, Connector, Parameter, System
 
 # --- namespaces (SSP 1.0 and the vendor annotations) -------------------------------------
@@ -299,13 +300,8 @@ def without_unconnected_inputs(system: System) -> System:
 
 
 # --- units --------------------------------------------------------------------------------
-def _unit_table() -> dict[str, dict[str, int]]:
-    from ..build.model_description import UNITS
-    return UNITS
-
-
 def _units_element(tag: str, units: Iterable[str], where: str) -> etree._Element | None:
-    table = _unit_table()
+    table = UNITS
     names = sorted(set(units))
     if not names:
         return None
@@ -313,7 +309,7 @@ def _units_element(tag: str, units: Iterable[str], where: str) -> etree._Element
     for name in names:
         if name not in table:
             raise SspError(f"{where}: unit {name!r} has no definition (known units: "
-                           f"{', '.join(sorted(table))}; add it to build/model_description.py UNITS)")
+                           f"{', '.join(sorted(table))}; add it to fmi/ports.py UNITS)")
         unit = etree.SubElement(node, _q(SSC, "Unit"), name=name)
         etree.SubElement(unit, _q(SSC, "BaseUnit"), {k: str(v) for k, v in table[name].items()})
     return node

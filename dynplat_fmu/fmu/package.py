@@ -20,7 +20,6 @@ later instance from another extraction finds it all in sys.modules.
 from __future__ import annotations
 
 import hashlib
-import importlib
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
@@ -32,24 +31,11 @@ import pythonfmu
 
 from .. import __version__
 from . import guard
+from ..fmi.registry import FMU_CLASSES, slave_class
 from .model_description import enrich
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 BUNDLED_LAYERS = ("core", "fmi")
-
-# Model name -> slave class (module path inside dynplat_fmu, class name).
-FMU_CLASSES = {
-    "BaseMotion": ("fmi.base_motion", "BaseMotionSlave"),
-    "VesselAdapter": ("fmi.base_motion", "VesselAdapterSlave"),
-    "Platform": ("fmi.platform", "PlatformSlave"),
-    "BaseEstimator": ("fmi.controllers", "BaseEstimatorSlave"),
-    "Feedforward": ("fmi.controllers", "FeedforwardSlave"),
-    "EquilibriumPoint": ("fmi.controllers", "EquilibriumPointSlave"),
-    "DriftCompensation": ("fmi.controllers", "DriftCompensationSlave"),
-    "SystemIdentification": ("fmi.controllers", "SystemIdentificationSlave"),
-    "ControlSum": ("fmi.controllers", "ControlSumSlave"),
-}
-
 
 # pythonfmu 0.7's loader imports the entry module once, then for every fmi2Instantiate executes
 # its source again (module namespace as globals, fresh locals) and takes the class bound in those
@@ -60,7 +46,7 @@ FMU_CLASSES = {
 # PyModule_GetDict result), which that execution gives back.
 ENTRY_MODULE = '''"""Entry point of the {model} FMU for pythonfmu's loader."""
 if "{model}" not in globals():  # the import
-    from {bundle}.{module} import {cls} as {model}
+    from {bundle}.fmi.{module} import {cls} as {model}
     from {bundle}.fmi.slave import restore_namespace_reference
 else:  # pythonfmu's loader, for an fmi2Instantiate
     restore_namespace_reference(globals())
@@ -82,11 +68,6 @@ def bundle_name(model_name: str) -> str:
         digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
         digest.update(path.read_bytes())
     return f"_dynplat_{model_name}_{__version__.replace('.', '_')}_{digest.hexdigest()[:10]}"
-
-
-def slave_class(model_name: str):
-    module, cls = FMU_CLASSES[model_name]
-    return getattr(importlib.import_module(f"{PACKAGE_DIR.name}.{module}"), cls)
 
 
 def model_guid(model_name: str, bundle: str) -> str:

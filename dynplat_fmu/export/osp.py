@@ -28,8 +28,8 @@ from pathlib import Path
 
 from lxml import etree
 
-from .fmu import FMU_CLASSES, slave_class
-from .model_description import UNITS
+from ..fmi.ports import UNITS
+from ..fmi.registry import FMU_CLASSES, slave_class
 from ..ssp.model import BOOLEAN, INTEGER, REAL, STRING, System
 from ..ssp.writer import format_real
 

@@ -26,7 +26,7 @@
  *  - speed: fast_path.c serves Real sets and gets from a store the model shares, and
  *    offers the three calls of a step as one.
  *
- * Build (see dynplat_fmu/build/guard.py):
+ * Build (see dynplat_fmu/fmu/guard.py):
  *   cc -shared -fPIC -O2 -fvisibility=hidden -DGUARD_INNER_LIBRARY='"X.so"' \
  *      -DGUARD_MODEL_GUID='"..."' -I<fmpy>/c-code *.c -ldl -lpthread
  */

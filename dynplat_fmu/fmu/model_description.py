@@ -9,22 +9,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from ..fmi.ports import REAL, Port
-
-# SI base-unit exponents (kg, m, s, A) of every unit the product uses; "1" is dimensionless.
-UNITS = {
-    "1": {}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
-    "s": {"s": 1}, "Hz": {"s": -1}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "A": {"A": 1}, "ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
-    "V.s/rad": {"kg": 1, "m": 2, "s": -2, "A": -1, "rad": -1}, "N.m/A": {"kg": 1, "m": 2, "s": -2, "A": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "rad/m": {"rad": 1, "m": -1},
-    "V/m": {"kg": 1, "m": 1, "s": -3, "A": -1}, "V.s/m": {"kg": 1, "m": 1, "s": -2, "A": -1},
-    "V/rad": {"kg": 1, "m": 2, "s": -3, "A": -1, "rad": -1}, "1/s": {"s": -1}, "1/s2": {"s": -2},
-    "m2": {"m": 2}, "rad2": {"rad": 2},
-}
+from ..fmi.ports import REAL, UNITS, Port
 
 CAPABILITIES = {
     "canHandleVariableCommunicationStepSize": "true",

@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
-from .fmu import FMU_CLASSES, slave_class
+from ..fmi.registry import FMU_CLASSES, slave_class
 
 TOOL = "dynplat-fmu"
 PLATFORM = "linux64"
