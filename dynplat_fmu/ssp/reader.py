@@ -1,46 +1,27 @@
-"""Read SSP 1.0 (ours or another tool's) into a `System`; validate against the SSP schemas.
+"""Load SSP 1.0 (ours or another tool's) into a `System`; validate against the SSP schemas.
 
 `read_ssp` takes a .ssp archive (extracted into a temporary folder that the returned
-`LoadedSystem` owns), an unpacked folder holding SystemStructure.ssd, or an .ssd file. It
-reads the subset this product runs: one flat ssd:System of FMU components with typed
-connectors, parameter bindings (SSV files referenced by `source`, inline ssv:ParameterSets,
-component- or system-level, with `prefix`), connections with ssc:LinearTransformation and
-suppressUnitConversion, the unit definitions (ssd:Units, ssv:Units), the default experiment
-and the step size and events of our annotations (writer.py). Anything else gives an SspError
-naming the file, the line and the element.
-
-Step size, first found of: our com.dynplat-fmu.experiment annotation, OMSimulator's
-oms:FixedStepMaster, libcosim's osp:FixedStepAlgorithm, then 1/1500 s. A missing stopTime
-reads as the model's default (System.stop_time).
+`LoadedSystem` owns), an unpacked folder holding SystemStructure.ssd, or an .ssd file; it finds
+each component's FMU and leaves the XML to parse.py. The schemas are those fmpy ships (fmpy.ssp).
 """
 from __future__ import annotations
 
-import math
-import re
 import tempfile
 import urllib.parse
 import zipfile
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path, PurePosixPath
 
+import fmpy.ssp
+from fmpy import read_model_description
 from lxml import etree
 
-from .model import (BASE_UNITS, BOOLEAN, INTEGER, REAL, STRING, Component, Connection, Connector, Event,
-                    LinearTransformation, Parameter, System, Unit)
-from .writer import (DP, EVENTS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, KINDS, OMS,
-                     OMS_ANNOTATION, OSP, OSP_ANNOTATION, SSC, SSD, SSD_NAME, SSV, TYPES,
-                     SspError, check_system)
+from .model import REAL, Component, Connector, System, Unit
+from .parse import Parser, qname
+from .writer import SSD, SSD_NAME, SSV, TYPES, SspError
 
 __all__ = ["SspError", "LoadedSystem", "read_ssp", "validate_ssd", "validate_ssv", "validate_ssp"]
-
-DEFAULT_STEP = 1.0 / 1500.0
-DEFAULT_STOP = next(f.default for f in fields(System) if f.name == "stop_time")
-_VERSION = re.compile(r"^1[.][0-9]+(-.*)?$")
-
-
-def _q(ns, tag):
-    return f"{{{ns}}}{tag}"
 
 
 # --- the result ---------------------------------------------------------------------------
@@ -132,173 +113,12 @@ def _label(source: Path, ssd: Path, archive: bool) -> str:
     return f"{source}!{SSD_NAME}" if archive else str(ssd)
 
 
-# --- parsing ------------------------------------------------------------------------------
-def _parse(path: Path, label: str) -> etree._ElementTree:
-    try:
-        return etree.parse(str(path), etree.XMLParser(remove_comments=True, resolve_entities=False))
-    except etree.XMLSyntaxError as e:
-        raise SspError(f"{label}: not well-formed XML: {e}") from None
-    except OSError as e:
-        raise SspError(f"{label}: cannot read: {e}") from None
+class _Reader(Parser):
+    """The parser with this loader's answers to where an FMU is and what its variables' types are."""
 
-
-def _local(node) -> str:
-    return etree.QName(node).localname if isinstance(node.tag, str) else str(node.tag)
-
-
-def _pretty(node) -> str:
-    q = etree.QName(node)
-    prefix = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OMS: "oms", OSP: "osp", DP: "dp"}.get(q.namespace)
-    return f"{prefix}:{q.localname}" if prefix else (f"{{{q.namespace}}}{q.localname}" if q.namespace else q.localname)
-
-
-class _Reader:
     def __init__(self, ssd: Path, root: Path, label: str, fmu_dir: Path | None, require_fmus: bool):
-        self.ssd, self.root, self.label = ssd, root, label
+        super().__init__(ssd, root, label)
         self.fmu_dir, self.require_fmus = fmu_dir, require_fmus
-        self.file = label                          # the file the current element is in
-        self.units: dict[str, Unit] = {}           # every file's unit definitions, by name
-
-    # errors
-    def error(self, node, message: str) -> SspError:
-        where = f"{self.file}:{node.sourceline}" if node is not None and node.sourceline else self.file
-        element = f" <{_pretty(node)}{self._ident(node)}>" if node is not None else ""
-        return SspError(f"{where}:{element} {message}")
-
-    @staticmethod
-    def _ident(node) -> str:
-        for key in ("name", "startElement", "variable", "type"):
-            if node.get(key) is not None:
-                extra = f" {key}={node.get(key)!r}"
-                if key == "startElement":
-                    extra += (f" startConnector={node.get('startConnector')!r} endElement="
-                              f"{node.get('endElement')!r} endConnector={node.get('endConnector')!r}")
-                return extra
-        return ""
-
-    def attr(self, node, name: str, default=None, required: bool = False):
-        value = node.get(name)
-        if value is None:
-            if required:
-                raise self.error(node, f"has no {name!r} attribute")
-            return default
-        return value
-
-    def real(self, node, name: str, default=None, required: bool = False):
-        text = self.attr(node, name, None, required)
-        if text is None:
-            return default
-        try:
-            return _parse_real(text)
-        except ValueError:
-            raise self.error(node, f"{name}={text!r} is not a number") from None
-
-    def children(self, node, ns: str, tag: str):
-        return [c for c in node if isinstance(c.tag, str) and c.tag == _q(ns, tag)]
-
-    def child(self, node, ns: str, tag: str):
-        found = self.children(node, ns, tag)
-        return found[0] if found else None
-
-    # the document
-    def read(self):
-        doc = _parse(self.ssd, self.label).getroot()
-        if doc.tag != _q(SSD, "SystemStructureDescription"):
-            raise self.error(doc, f"is not an SSP 1.0 ssd:SystemStructureDescription "
-                                  f"(expected the namespace {SSD})")
-        version = doc.get("version", "")
-        if not _VERSION.match(version):
-            raise self.error(doc, f"version {version!r} is not supported (SSP 1.x only)")
-        systems = self.children(doc, SSD, "System")
-        if len(systems) != 1:
-            raise self.error(doc, f"must hold exactly one ssd:System, has {len(systems)}")
-        sys_node = systems[0]
-        self.unit_definitions(self.child(doc, SSD, "Units"))
-
-        system = System(name=doc.get("name") or self.attr(sys_node, "name", required=True),
-                        description=sys_node.get("description") or doc.get("description") or "")
-        self.unsupported_children(sys_node, {"Connectors", "ElementGeometry", "ParameterBindings",
-                                             "Elements", "Connections", "SystemGeometry",
-                                             "SignalDictionaries", "GraphicalElements", "Annotations"})
-        connectors = self.child(sys_node, SSD, "Connectors")
-        if connectors is not None and len(self.children(connectors, SSD, "Connector")):
-            raise self.error(connectors, "system-level connectors are not supported "
-                                         "(connect the components to each other directly)")
-        for dictionaries in self.children(sys_node, SSD, "SignalDictionaries"):
-            raise self.error(dictionaries, "signal dictionaries are not supported")
-
-        fmus = {}
-        elements = self.child(sys_node, SSD, "Elements")
-        for node in (elements if elements is not None else []):
-            if not isinstance(node.tag, str):
-                continue
-            kind = _local(node) if etree.QName(node).namespace == SSD else None
-            if kind == "System":
-                raise self.error(node, "nested systems are not supported (one flat system only)")
-            if kind != "Component":
-                raise self.error(node, "is not supported in ssd:Elements (FMU components only)")
-            component, fmu = self.component(node)
-            if any(c.name == component.name for c in system.components):
-                raise self.error(node, f"a second component named {component.name!r}")
-            system.components.append(component)
-            if fmu is not None:
-                fmus[component.name] = fmu
-
-        by_name = {c.name: c for c in system.components}
-        for binding in self.bindings_of(sys_node):
-            node, params = binding
-            for p in params:
-                instance, dot, variable = p.name.partition(".")
-                if not dot or not variable:
-                    raise self.error(node, f"system-level parameter {p.name!r} must read "
-                                           f"Component.variable (or use a prefix)")
-                if instance not in by_name:
-                    raise self.error(node, f"binds parameter {p.name!r} to an unknown component "
-                                           f"{instance!r} (components: {', '.join(by_name) or 'none'})")
-                _bind(by_name[instance], Parameter(variable, p.value, p.type, p.unit))
-
-        connections = self.child(sys_node, SSD, "Connections")
-        for node in (self.children(connections, SSD, "Connection") if connections is not None else []):
-            system.connections.append(self.connection(node, by_name))
-
-        self.experiment(doc, sys_node, system)
-        system.events = self.events(sys_node, by_name)
-        check_system(system, where=self.label, archive_sources=False)
-        return system, fmus
-
-    def unsupported_children(self, node, allowed: set[str]):
-        for child in node:
-            if isinstance(child.tag, str) and (etree.QName(child).namespace != SSD or _local(child) not in allowed):
-                raise self.error(child, f"is not supported inside <{_pretty(node)}>")
-
-    # components
-    def component(self, node):
-        name = self.attr(node, "name", required=True)
-        type_ = node.get("type", FMU_TYPE)
-        if type_ != FMU_TYPE:
-            raise self.error(node, f"type {type_!r} is not supported (FMUs only: {FMU_TYPE})")
-        if node.get("implementation", "any") == "ModelExchange":
-            raise self.error(node, "implementation='ModelExchange' is not supported (co-simulation only)")
-        src = self.attr(node, "source", required=True)
-        fmu = self.fmu(node, src)
-        component = Component(name=name, source=src)
-
-        connectors = self.child(node, SSD, "Connectors")
-        untyped = []
-        for k in (self.children(connectors, SSD, "Connector") if connectors is not None else []):
-            connector = self.connector(k, name)
-            if any(c.name == connector.name for c in component.connectors):
-                raise self.error(k, f"connector {connector.name!r} is declared twice on {name!r}")
-            if connector.type is None:
-                untyped.append(connector)
-            component.connectors.append(connector)
-        if untyped:
-            self.types_from_fmu(node, fmu, untyped)
-
-        for _, params in self.bindings_of(node):
-            for p in params:
-                _bind(component, p)
-        return component, fmu
 
     def fmu(self, node, src: str) -> Path | None:
         parsed = urllib.parse.urlparse(src)
@@ -320,21 +140,6 @@ class _Reader:
                                    f"{' and '.join(str(c) for c in candidates)})")
         return None
 
-    def connector(self, node, component: str) -> Connector:
-        name = self.attr(node, "name", required=True)
-        kind = self.attr(node, "kind", required=True)
-        if kind not in KINDS:
-            raise self.error(node, f"kind {kind!r} is not supported (supported: {', '.join(KINDS)})")
-        typed = [c for c in node if isinstance(c.tag, str) and etree.QName(c).namespace == SSC]
-        if not typed:
-            return Connector(name, kind, None, None)      # type filled in from the FMU
-        type_ = _local(typed[0])
-        if type_ not in TYPES:
-            raise self.error(typed[0], f"connector type {type_} is not supported "
-                                       f"(supported: {', '.join(TYPES)})")
-        unit = typed[0].get("unit") if type_ == REAL else None
-        return Connector(name, kind, type_, unit)
-
     def types_from_fmu(self, node, fmu: Path | None, untyped: list[Connector]) -> None:
         """SSP lets a connector leave its type to the FMU: take it from modelDescription.xml."""
         if fmu is None:
@@ -342,7 +147,6 @@ class _Reader:
                 k.type = REAL
             return
         try:
-            from fmpy import read_model_description
             variables = {v.name: v for v in read_model_description(str(fmu), validate=False).modelVariables}
         except Exception as e:  # noqa: BLE001 - any failure to read the FMU is the file's fault
             raise self.error(node, f"connector types are missing and {fmu} cannot be read: {e}") from None
@@ -356,241 +160,9 @@ class _Reader:
             if v.type == REAL:
                 k.unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
 
-    # parameter bindings
-    def bindings_of(self, element):
-        """[(binding node, [Parameter, ...]), ...] of an element's ssd:ParameterBindings."""
-        out = []
-        bindings = self.child(element, SSD, "ParameterBindings")
-        for b in (self.children(bindings, SSD, "ParameterBinding") if bindings is not None else []):
-            type_ = b.get("type", "application/x-ssp-parameter-set")
-            if type_ != "application/x-ssp-parameter-set":
-                raise self.error(b, f"type {type_!r} is not supported (SSV parameter sets only)")
-            if b.get("sourceBase", "SSD") != "SSD":
-                raise self.error(b, "sourceBase='component' is not supported (parameter sets inside FMUs)")
-            if self.child(b, SSD, "ParameterMapping") is not None:
-                raise self.error(b, "parameter mappings (ssd:ParameterMapping / SSM) are not supported")
-            prefix = b.get("prefix", "")
-            values = self.child(b, SSD, "ParameterValues")
-            inline = self.children(values, SSV, "ParameterSet") if values is not None else []
-            src = b.get("source")
-            if src is not None and inline:
-                raise self.error(b, "has both a source and inline parameter values")
-            sets = []
-            if src is not None:
-                sets.append(self.ssv_file(b, src))
-            elif values is not None and not inline:
-                raise self.error(values, "holds no ssv:ParameterSet")
-            for s in inline:
-                sets.append(self.parameter_set(s))
-            params = []
-            for s in sets:
-                for p in s:
-                    p.name = prefix + p.name
-                    params.append(p)
-            out.append((b, params))
-        return out
-
-    def ssv_file(self, binding, src: str) -> list[Parameter]:
-        parsed = urllib.parse.urlparse(src)
-        if parsed.scheme not in ("", "file") or parsed.netloc:
-            raise self.error(binding, f"source {src!r}: only relative paths are supported")
-        rel = urllib.parse.unquote(parsed.path)
-        path = Path(rel) if Path(rel).is_absolute() else self.root / rel
-        if not path.is_file():
-            raise self.error(binding, f"the parameter set {src!r} is missing (no {path})")
-        outer = self.file
-        self.file = self.label.rsplit("!", 1)[0] + f"!{rel}" if "!" in self.label else str(path)
-        try:
-            doc = _parse(path, self.file).getroot()
-            if doc.tag != _q(SSV, "ParameterSet"):
-                raise self.error(doc, f"is not an SSP 1.0 ssv:ParameterSet (namespace {SSV})")
-            return self.parameter_set(doc)
-        finally:
-            self.file = outer
-
-    def parameter_set(self, node) -> list[Parameter]:
-        parameters = self.child(node, SSV, "Parameters")
-        if parameters is None:
-            raise self.error(node, "has no ssv:Parameters")
-        self.unit_definitions(self.child(node, SSV, "Units"))
-        out = []
-        for p in self.children(parameters, SSV, "Parameter"):
-            name = self.attr(p, "name", required=True)
-            typed = [c for c in p if isinstance(c.tag, str) and etree.QName(c).namespace == SSV]
-            if not typed:
-                raise self.error(p, "has no typed value (ssv:Real, ssv:Integer, ssv:Boolean, ssv:String)")
-            type_ = _local(typed[0])
-            if type_ not in TYPES:
-                raise self.error(typed[0], f"parameter type {type_} is not supported "
-                                           f"(supported: {', '.join(TYPES)})")
-            text = self.attr(typed[0], "value", required=True)
-            try:
-                value = _parse_value(text, type_)
-            except ValueError:
-                raise self.error(typed[0], f"value {text!r} is not a valid {type_}") from None
-            out.append(Parameter(name, value, type_, typed[0].get("unit") if type_ == REAL else None))
-        return out
-
-    # units
-    def unit_definitions(self, units) -> None:
-        """Add the ssc:Unit definitions of an ssd:Units or ssv:Units element to self.units."""
-        for u in (self.children(units, SSC, "Unit") if units is not None else []):
-            name = self.attr(u, "name", required=True)
-            base = self.child(u, SSC, "BaseUnit")
-            if base is None:
-                raise self.error(u, "has no ssc:BaseUnit")
-            exponents = []
-            for b in BASE_UNITS:
-                text = base.get(b, "0")
-                try:
-                    exponents.append(int(text))
-                except ValueError:
-                    raise self.error(base, f"exponent {b}={text!r} is not an integer") from None
-            factor, offset = self.real(base, "factor", 1.0), self.real(base, "offset", 0.0)
-            if not (math.isfinite(factor) and factor != 0 and math.isfinite(offset)):
-                raise self.error(base, f"factor {factor!r} and offset {offset!r} must be finite, the factor non-zero")
-            unit = Unit(name, tuple(exponents), factor, offset)
-            if self.units.setdefault(name, unit) != unit:
-                raise self.error(u, f"unit {name!r} is defined differently elsewhere in this SSP "
-                                    f"({self.units[name]})")
-
-    # connections
-    def connection(self, node, components: dict[str, Component]) -> Connection:
-        ends = []
-        for side in ("start", "end"):
-            element = node.get(f"{side}Element")
-            name = self.attr(node, f"{side}Connector", required=True)
-            if element is None:
-                raise self.error(node, f"connections to the system's own connectors are not supported "
-                                       f"(no {side}Element)")
-            component = components.get(element)
-            if component is None:
-                raise self.error(node, f"{side}Element {element!r} is not a component "
-                                       f"(components: {', '.join(components) or 'none'})")
-            connector = next((k for k in component.connectors if k.name == name), None)
-            if connector is None:
-                raise self.error(node, f"unknown connector {element}.{name}: component {element!r} "
-                                       f"declares no connector {name!r}")
-            ends.append((element, name, connector.kind))
-        (se, sc, sk), (ee, ec, ek) = ends
-        if sk == "input" and ek == "output":       # written end-first: SSP connections are undirected
-            (se, sc, sk), (ee, ec, ek) = (ee, ec, ek), (se, sc, sk)
-        if sk != "output" or ek != "input":
-            raise self.error(node, f"connects a {sk} to a {ek}; only output -> input is supported")
-        transformation = None
-        for t in node:
-            if not isinstance(t.tag, str) or etree.QName(t).namespace != SSC:
-                continue
-            if _local(t) != "LinearTransformation":
-                raise self.error(t, "is not supported (ssc:LinearTransformation only)")
-            transformation = LinearTransformation(self.real(t, "factor", 1.0), self.real(t, "offset", 0.0))
-        suppress = node.get("suppressUnitConversion", "false")
-        if suppress not in ("true", "false", "1", "0"):
-            raise self.error(node, f"suppressUnitConversion={suppress!r} is not a boolean")
-        return Connection(se, sc, ee, ec, transformation, suppress in ("true", "1"))
-
-    # experiment and annotations
-    def annotations(self, node, type_: str):
-        holder = self.child(node, SSD, "Annotations") if node is not None else None
-        if holder is None:
-            return []
-        return [a for a in self.children(holder, SSC, "Annotation") if a.get("type") == type_]
-
-    def experiment(self, doc, sys_node, system: System) -> None:
-        experiment = self.child(doc, SSD, "DefaultExperiment")
-        if experiment is not None:
-            system.start_time = self.real(experiment, "startTime", 0.0)
-            system.stop_time = self.real(experiment, "stopTime", DEFAULT_STOP)
-        step = None
-        for a in self.annotations(experiment, EXPERIMENT_ANNOTATION):
-            for e in self.children(a, DP, "Experiment"):
-                step = self.real(e, "stepSize", required=True)
-        if step is None:
-            for holder in (sys_node, experiment):
-                for a in self.annotations(holder, OMS_ANNOTATION):
-                    for m in a.iter(_q(OMS, "FixedStepMaster")):
-                        step = self.real(m, "stepSize", required=True)
-                        break
-                if step is not None:
-                    break
-        if step is None:
-            for a in self.annotations(experiment, OSP_ANNOTATION):
-                for m in a.iter(_q(OSP, "FixedStepAlgorithm")):
-                    step = self.real(m, "baseStepSize", required=True)
-        system.step_size = DEFAULT_STEP if step is None else step
-
-    def events(self, sys_node, components: dict[str, Component]) -> list[Event]:
-        out = []
-        for a in self.annotations(sys_node, EVENTS_ANNOTATION):
-            for holder in self.children(a, DP, "Events"):
-                for e in self.children(holder, DP, "Event"):
-                    time = self.real(e, "time", required=True)
-                    variable = self.attr(e, "variable", required=True)
-                    text = self.attr(e, "value", required=True)
-                    type_ = e.get("type") or _guess_type(text)
-                    if type_ not in (REAL, INTEGER, BOOLEAN):
-                        raise self.error(e, f"type {type_!r} is not supported (Real, Integer or Boolean)")
-                    try:
-                        value = _parse_value(text, type_)
-                    except ValueError:
-                        raise self.error(e, f"value {text!r} is not a valid {type_}") from None
-                    instance = variable.partition(".")[0]
-                    if "." not in variable or instance not in components:
-                        raise self.error(e, f"variable {variable!r} must read Instance.variable with a "
-                                            f"known instance (components: {', '.join(components) or 'none'})")
-                    out.append(Event(time, variable, value))
-        return out
-
-
-def _bind(component: Component, p: Parameter) -> None:
-    """Bind p; a later binding of the same name overrides an earlier one (SSP 1.0)."""
-    for i, old in enumerate(component.parameters):
-        if old.name == p.name:
-            component.parameters[i] = p
-            return
-    component.parameters.append(p)
-
-
-def _parse_real(text: str) -> float:
-    text = text.strip()
-    if text in ("INF", "+INF"):
-        return float("inf")
-    if text == "-INF":
-        return float("-inf")
-    if text == "NaN":
-        return float("nan")
-    if text.lower() in ("inf", "+inf", "-inf", "nan", "infinity", "-infinity", "+infinity"):
-        raise ValueError(text)         # not xs:double spellings
-    return float(text)
-
-
-def _parse_value(text: str, type_: str):
-    if type_ == REAL:
-        return _parse_real(text)
-    if type_ == INTEGER:
-        return int(text.strip())
-    if type_ == BOOLEAN:
-        t = text.strip()
-        if t in ("true", "1"):
-            return True
-        if t in ("false", "0"):
-            return False
-        raise ValueError(text)
-    if type_ == STRING:
-        return text
-    raise ValueError(type_)
-
-
-def _guess_type(text: str) -> str:
-    t = text.strip()
-    if t in ("true", "false"):
-        return BOOLEAN
-    return INTEGER if re.fullmatch(r"[+-]?[0-9]+", t) else REAL
-
 
 # --- schema validation --------------------------------------------------------------------
 def _schema_dir() -> Path:
-    import fmpy.ssp
     return Path(fmpy.ssp.__file__).parent / "schema"
 
 
@@ -635,7 +207,7 @@ def validate_ssd(path_or_bytes) -> list[str]:
     problems = _errors(_schema("SystemStructureDescription.xsd"), tree, label)
     ssv = _schema("SystemStructureParameterValues.xsd")
     if ssv is not None:
-        for inline in tree.iter(_q(SSV, "ParameterSet")):
+        for inline in tree.iter(qname(SSV, "ParameterSet")):
             detached = etree.fromstring(etree.tostring(inline))
             problems += _errors(ssv, detached, f"{label} (inline, line {inline.sourceline})")
     return problems
@@ -691,7 +263,7 @@ def _ssv_references(ssd: bytes) -> list[str]:
     except etree.XMLSyntaxError:
         return []
     refs = []
-    for b in tree.iter(_q(SSD, "ParameterBinding")):
+    for b in tree.iter(qname(SSD, "ParameterBinding")):
         src = b.get("source")
         if src and b.get("sourceBase", "SSD") == "SSD":
             refs.append(urllib.parse.unquote(urllib.parse.urlparse(src).path))
