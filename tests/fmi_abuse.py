@@ -1,5 +1,8 @@
 """Seeded abuse of FMI 2.0 co-simulation FMUs, judged against the standard's state machine.
 
+Over 400 lines as one independent host: the oracle, the call generator and the shrinker all work
+on its `Session`, and the driver starts this same file as the worker process.
+
 A *worker* process loads FMU binaries with ctypes (nothing from fmpy or dynplat_fmu: an
 independent host that can pass NULL, odd enums and garbage), plays seeded random call
 sequences on them and judges every return with an oracle written from the FMI 2.0.x

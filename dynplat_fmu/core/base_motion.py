@@ -1,5 +1,8 @@
 """Ship-deck motion at the base reference point O: the sources behind the BaseMotion FMU.
 
+Over 400 lines as the one catalogue of base-motion sources: each returns the same exact-derivative
+`Motion`, and SumOfSines and IrregularSea share one sine bank (`_SineBank`).
+
 Base motion is the heave ``y`` (m, positive up) and pitch ``phi`` (rad, positive raises the
 +x / actuator-2 end of the base) of the ship deck at O. Every source returns a `Motion`
 ``(y, y_dot, y_ddot, phi, phi_dot, phi_ddot)`` whose entries are exact time derivatives of

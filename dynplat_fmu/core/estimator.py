@@ -1,5 +1,8 @@
 """Base-motion estimation from the measured base accelerations (paper §4.2, eq. 21-24).
 
+Over 400 lines as one block: its five methods run per axis in `_AxisEstimator` on a shared sample
+history and frequency detection (`_SampleHistory`, `_CrossingDetector`).
+
 `BaseEstimator` turns the heave acceleration ÿ_m (m/s²) and the pitch acceleration φ̈_m
 (rad/s²) into y* (m), ẏ* (m/s), φ* (rad), φ̇* (rad/s) and the motion frequency ω (rad/s), one
 sample per communication step h (s). Methods:

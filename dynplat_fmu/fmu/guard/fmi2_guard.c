@@ -1,6 +1,9 @@
 /*
  * fmi2_guard.c - FMI 2.0 co-simulation "guard" placed in front of pythonfmu's binary.
  *
+ * Over 400 lines as every fmi2* function of the standard, each a short guarded forward over the
+ * instance registry, logging and call bracketing above it; the other parts have their own files (guard.h).
+ *
  * pythonfmu 0.7's library only reports fmi2OK, fmi2Discard or fmi2Fatal, and it
  * hands every Python exception to the host as fmi2Fatal with a message that just
  * says "unknown error".  This library is installed as the FMU's
