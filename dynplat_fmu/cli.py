@@ -23,6 +23,7 @@ from .metrics import evaluate, load
 from .plots import plot
 from .scenarios import scenarios
 from .ssp.reader import read_ssp
+from .ssp.vessel import HEAVE_SIGNS, ORIENTATIONS, PITCH_SIGNS, SIGNALS, SwapOptions, parse_mapping, swap_vessel
 from .ssp.writer import SspError, pack_ssp, write_sources
 REPO_SSP = Path("ssp")
 
@@ -179,6 +180,57 @@ def _env(args) -> None:
         print(f"export {name}={value}")
 
 
+def _vessel(args) -> None:
+    ssp, vendor = Path(args.ssp), Path(args.vendor_fmu)
+    for path, what in ((ssp, "SSP archive or folder"), (vendor, "vendor FMU")):
+        if not path.exists():
+            raise UserError(f"no such {what}: {path}")
+    options = SwapOptions(parse_mapping(args.map), args.lever_x, args.lever_z, args.orientation, args.heave,
+                          args.pitch, args.scale, args.signal, args.name)
+    output = Path(args.output or f"{ssp.stem}_{vendor.stem}.ssp")
+    for line in swap_vessel(ssp, vendor, output, options, Path(args.fmu_dir)):
+        print(line)
+
+
+def _add_vessel(commands) -> None:
+    vessel = commands.add_parser(
+        "vessel", help="put a vendor's vessel FMU behind the VesselAdapter in place of an SSP's BaseMotion",
+        description="Replace BaseMotion by your vessel FMU and the VesselAdapter: checks the mapped variables "
+                    "(Real outputs of the adapter input's unit), rewires everything BaseMotion fed, keeps the other "
+                    "components' parameters, the events and the experiment, and prints what it wired "
+                    "(docs/vendor_vessel.md).")
+    vessel.add_argument("ssp", help="the system (.ssp archive or source folder) whose BaseMotion is replaced")
+    vessel.add_argument("vendor_fmu", help="your FMI 2.0 co-simulation vessel FMU")
+    vessel.add_argument("--map", required=True, metavar="INPUT=OUTPUT,...",
+                        help="adapter input = your output: down and pitch required, down_rate and pitch_rate "
+                             "optional (both or neither; none: use_rates = false)")
+    vessel.add_argument("--lever-x", type=float, default=0.0, metavar="M",
+                        help="the platform's base point forward of the vessel's CG, m (full scale)")
+    vessel.add_argument("--lever-z", type=float, default=0.0, metavar="M",
+                        help="the base point above the vessel's CG, m (full scale)")
+    vessel.add_argument("--orientation", choices=tuple(ORIENTATIONS), default="bow",
+                        help="where the platform's actuator 2 points (default bow)")
+    vessel.add_argument("--heave", choices=tuple(HEAVE_SIGNS), default="down",
+                        help="your vertical axis: down (NED, the adapter's; default) or up (flipped by a x -1 "
+                             "transformation)")
+    vessel.add_argument("--pitch", choices=tuple(PITCH_SIGNS), default="bow-up",
+                        help="your pitch sign: bow-up (the adapter's; default) or bow-down (x -1)")
+    vessel.add_argument("--scale", type=float, default=1.0, metavar="LAMBDA",
+                        help="length scale of your vessel to the platform: positions, rates and lever arms / LAMBDA, "
+                             "angles kept. Lengths only: a co-simulation cannot compress your time axis, so periods "
+                             "stay full scale (a Froude scale, time / sqrt(LAMBDA), is BaseMotion's sea mode or "
+                             "--froude)")
+    vessel.add_argument("--signal", choices=tuple(SIGNALS), default="clean",
+                        help="clean: a simulator's output (history 4, base_point true; default); measured: an MRU's "
+                             "(the adapter's defaults, less noise gain)")
+    vessel.add_argument("--name", default="Vessel", help="instance name of your FMU (default Vessel)")
+    vessel.add_argument("--fmu-dir", default="fmus",
+                        help="where VesselAdapter.fmu (and a source folder's FMUs) are (default fmus; "
+                             "else the adapter is built)")
+    vessel.add_argument("--output", help="the new archive (default <ssp>_<vendor>.ssp)")
+    vessel.set_defaults(run=_vessel)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _Parser(prog="dynplat", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -243,6 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     validate.set_defaults(run=_validate)
 
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
+    _add_vessel(commands)
 
     args = parser.parse_args(argv)
     try:
