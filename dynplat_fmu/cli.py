@@ -218,8 +218,8 @@ def _add_vessel(commands) -> None:
     vessel.add_argument("--scale", type=float, default=1.0, metavar="LAMBDA",
                         help="length scale of your vessel to the platform: positions, rates and lever arms / LAMBDA, "
                              "angles kept. Lengths only: a co-simulation cannot compress your time axis, so periods "
-                             "stay full scale (a Froude scale, time / sqrt(LAMBDA), is BaseMotion's sea mode or "
-                             "--froude)")
+                             "stay full scale (a Froude scale, time / sqrt(LAMBDA), is BaseMotion's sea or CSV "
+                             "replay mode: docs/vendor_vessel.md 'Scale')")
     vessel.add_argument("--signal", choices=tuple(SIGNALS), default="clean",
                         help="clean: a simulator's output (history 4, base_point true; default); measured: an MRU's "
                              "(the adapter's defaults, less noise gain)")

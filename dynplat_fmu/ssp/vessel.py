@@ -229,7 +229,8 @@ def swap_system(system: System, checked: dict[str, VendorOutput], options: SwapO
     if options.scale != 1.0:
         lines.append(f"note: --scale {options.scale:g} scales lengths only; the vendor's time axis cannot be "
                      f"compressed in a co-simulation, so periods stay full scale (a Froude scale would shorten "
-                     f"them by sqrt({options.scale:g}) = {math.sqrt(options.scale):.3g}: --froude)")
+                     f"them by sqrt({options.scale:g}) = {math.sqrt(options.scale):.3g}: replay through BaseMotion's "
+                     f"CSV mode, docs/vendor_vessel.md 'Scale')")
     if transformed:
         lines.append(f"note: {', '.join(transformed)} pass a linear transformation or a unit conversion: run the "
                      f"archive with the product's master (dynplat simulate) or libcosim; fmpy's simulate_ssp "
