@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .compliance import main as validate_main
-from .export.container import CONTAINER_NAME, build_container
+from .export.container import CONTAINER_NAME, ContainerError, build_container, refusal
 from .export.crosscheck import write_cross_check
 from .export.osp import write_osp_model_descriptions, write_osp_system_structure
 from .export.readme_tables import update_readme
@@ -43,6 +43,13 @@ def _build(args) -> None:
     unknown = [n for n in names if n not in FMU_CLASSES]
     if unknown:
         raise UserError(f"unknown FMU {unknown[0]!r}; known: {', '.join(FMU_CLASSES)}")
+    if args.external_base and not args.container:
+        raise UserError("--external-base applies to --container")
+    if args.container:  # refused before anything is built
+        if args.container not in scenarios():
+            raise UserError(f"unknown scenario {args.container!r}; see 'dynplat scenarios'")
+        if refusal(scenarios()[args.container]):
+            raise UserError(refusal(scenarios()[args.container]))
     built = {}
     for name in names:
         built[name] = build_fmu(name, Path(args.output_dir))
@@ -61,11 +68,13 @@ def _build(args) -> None:
         files = write_cross_check(Path(args.output_dir), Path(args.cross_check))
         print(f"wrote {len(files)} cross-check files under {args.cross_check}")
     if args.container:
-        if args.container not in scenarios():
-            raise UserError(f"unknown scenario {args.container!r}; see 'dynplat scenarios'")
-        path = build_container(scenarios()[args.container], Path(args.output_dir),
-                               Path(args.output_dir) / f"{CONTAINER_NAME}.fmu")
-        print(f"built {path} (scenario {args.container})")
+        try:
+            path = build_container(scenarios()[args.container], Path(args.output_dir),
+                                   Path(args.output_dir) / f"{CONTAINER_NAME}.fmu", args.external_base)
+        except ContainerError as e:
+            raise UserError(str(e)) from None
+        base = "base motion from its inputs y ... phi_ddot" if args.external_base else "BaseMotion inside"
+        print(f"built {path} (scenario {args.container}, {base})")
     if args.readme:
         readme = Path(args.readme)
         if not readme.is_file():
@@ -193,7 +202,10 @@ def main(argv: list[str] | None = None) -> int:
                        help="also write fmi-cross-check artefacts (DIR/2.0/cs/linux64/dynplat-fmu/<version>/...)")
     build.add_argument("--container", nargs="?", const="DynamicPlatform", metavar="SCENARIO",
                        help="also build fmus/DynamicPlatformSystem.fmu, fmpy's container FMU of a scenario "
-                            "(default DynamicPlatform)")
+                            "(default DynamicPlatform); refused for a scenario with SSP events")
+    build.add_argument("--external-base", action="store_true",
+                       help="leave the BaseMotion out of the container: its six outputs become container inputs "
+                            "y, y_dot, y_ddot, phi, phi_dot, phi_ddot feeding every block it fed")
     build.set_defaults(run=_build)
 
     sim = commands.add_parser("simulate", help="run an SSP archive or folder with the product's master")
