@@ -3,11 +3,16 @@ line and exit 2, never a traceback, and so does a parameter or start value an FM
 while the system is set up; a simulation an FMU refused later prints one line naming
 instance, variable and time and exits 1; SIGINT or SIGTERM during a run prints one line and
 exits 128 + the signal number (130, 143). A run that does not complete leaves an earlier
-result file as it was and keeps its rows in <name>.partial.csv."""
+result file as it was and keeps its rows in <name>.partial.csv. After a run `simulate` prints
+a summary (end stops, saturation, attenuation, warnings in plain words); with --fail-on-alarm
+a run whose summary warns exits 3. `metrics` exits 1 when a criterion fails, `compare` when a
+variable differs beyond the tolerance."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import time
 from pathlib import Path
 
 from .compliance import main as validate_main
@@ -19,11 +24,12 @@ from .fmi.registry import FMU_CLASSES
 from .fmu.environment import python_environment
 from .fmu.package import build_fmu
 from .master import Interrupted, SimulationError, UserInputError, simulate, whole_steps
-from .metrics import evaluate, load
+from .metrics import REFERENCE_OF, compare, evaluate, generic, load
 from .plots import plot
 from .scenarios import scenarios
 from .ssp.reader import read_ssp
 from .ssp.writer import SspError, pack_ssp, write_sources
+from .summary import summarize
 REPO_SSP = Path("ssp")
 
 
@@ -95,12 +101,26 @@ def _simulate(args) -> None:
             with read_ssp(ssp, require_fmus=False) as loaded:
                 step = loaded.system.step_size
         decimation = whole_steps(args.output_interval, step, "output interval")
-    simulate(ssp, output, stop_time=args.stop_time, step_size=args.step_size, overrides=_parse_sets(args.set),
+    summary_json = Path(args.summary_json) if args.summary_json else None
+    if summary_json is not None and (summary_json.is_dir() or not summary_json.resolve().parent.is_dir()):
+        raise UserError(f"--summary-json {summary_json}: not a file in an existing folder")
+    overrides = _parse_sets(args.set)
+    started = time.perf_counter()
+    simulate(ssp, output, stop_time=args.stop_time, step_size=args.step_size, overrides=overrides,
              algorithm=args.algorithm, record=args.record, decimation=decimation,
              progress=not args.no_progress, real_time=args.real_time)
+    wall = time.perf_counter() - started
     print(f"wrote {output}")
+    system = _scenario_of(ssp)
+    summary = summarize(load(output), system, wall, overrides)
+    print("\n".join(summary.lines()))
+    if summary_json is not None:
+        summary_json.write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+        print(f"wrote {summary_json}")
     if args.show_plot or args.plot_file:
-        _plot_result(output, _scenario_of(ssp), args.plot_file, args.show_plot)
+        _plot_result(output, system, args.plot_file, args.show_plot)
+    if args.fail_on_alarm and summary.warnings:
+        raise SystemExit(3)
 
 
 def _scenario_of(ssp: Path):
@@ -137,19 +157,66 @@ def _scenarios(args) -> None:
         print(f"{name:16s} {system.stop_time:6g} s  {system.description}")
 
 
-def _metrics(args) -> None:
-    if args.scenario not in scenarios():
-        raise UserError(f"unknown scenario {args.scenario!r}; see 'dynplat scenarios'")
-    for path in filter(None, (args.result, args.reference)):
-        if not Path(path).is_file():
-            raise UserError(f"no such result file: {path}")
+def _load(path: str) -> dict:
+    if not Path(path).is_file():
+        raise UserError(f"no such result file: {path}")
     try:
-        criteria = evaluate(args.scenario, load(args.result), load(args.reference) if args.reference else None)
-    except ValueError as e:  # a result without the scenario's columns or time span
+        return load(path)
+    except ValueError as e:
         raise UserError(str(e)) from None
-    for c in criteria:
+
+
+def _metrics(args) -> None:
+    if args.scenario is not None and args.scenario not in scenarios():
+        raise UserError(f"unknown scenario {args.scenario!r}; see 'dynplat scenarios'")
+    if args.reference and args.scenario not in REFERENCE_OF:
+        takes = ", ".join(f"{k} ({v}'s result)" for k, v in REFERENCE_OF.items())
+        raise UserError(f"{args.scenario or 'a result without --scenario'} takes no --reference; only {takes} do")
+    result = _load(args.result)
+    reference = _load(args.reference) if args.reference else None
+    criteria = []
+    if args.scenario is not None:
+        try:
+            criteria = evaluate(args.scenario, result, reference)
+        except ValueError as e:  # a result without the scenario's columns or time span
+            raise UserError(str(e)) from None
+    summary = summarize(result, scenarios()[args.scenario] if args.scenario else None)
+    for c in criteria + generic(summary):
         print(c.line())
+    for line in summary.unknown:
+        print(f"INFO  cannot tell {line}")
+    for line in summary.warnings:
+        print(f"WARN  {line}")
     if not all(c.passed for c in criteria):
+        raise SystemExit(1)
+
+
+def _compare(args) -> None:
+    if not (args.rtol >= 0 and args.atol >= 0):
+        raise UserError(f"--rtol and --atol must be >= 0, not {args.rtol:g} and {args.atol:g}")
+    a, b = _load(args.a), _load(args.b)
+    try:
+        differences = compare(a, b, args.rtol, args.atol, args.variables)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    for d in differences:
+        print(f"{'ok  ' if d.passed else 'FAIL'}  {d.name}: max |A-B| {d.max_abs:.4g}, RMS {d.rms:.4g} "
+              f"(tolerance {d.tolerance:.4g})")
+    if not args.variables:
+        for label, one, other in (("A", a, b), ("B", b, a)):
+            only = [n for n in one if n not in other]
+            if only:
+                print(f"only in {label}: {', '.join(only)}")
+    rows = {}
+    for label, result in (("A", a), ("B", b)):
+        for c in generic(summarize(result)):
+            rows.setdefault(c.name, {})[label] = c
+    for name, pair in rows.items():
+        values = " | ".join(f"{k} {pair[k].value:.4g}" if k in pair else f"{k} -" for k in ("A", "B"))
+        print(f"INFO  {name}: {values} {next(iter(pair.values())).unit}")
+    failed = sum(not d.passed for d in differences)
+    print(f"{failed} of {len(differences)} variables differ beyond atol {args.atol:g} + rtol {args.rtol:g} max |B|")
+    if failed:
         raise SystemExit(1)
 
 
@@ -210,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
     sim.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
                      help="pace the run against the wall clock")
     sim.add_argument("--no-progress", action="store_true")
+    sim.add_argument("--summary-json", metavar="FILE", help="also write the run's summary as JSON")
+    sim.add_argument("--fail-on-alarm", action="store_true",
+                     help="exit 3 when the summary warns (end stops, saturation, scale, signs): for batch runs")
     group = sim.add_mutually_exclusive_group()
     group.add_argument("--show-plot", action="store_true")
     group.add_argument("--plot-file")
@@ -221,11 +291,22 @@ def main(argv: list[str] | None = None) -> int:
 
     commands.add_parser("scenarios", help="the product's scenarios").set_defaults(run=_scenarios)
 
-    metrics = commands.add_parser("metrics", help="the SPEC §4 figures of a result; exit 1 when one fails")
+    metrics = commands.add_parser("metrics", help="a result's figures (INFO) and, with --scenario, its SPEC §4 "
+                                                   "criteria; exit 1 when one fails")
     metrics.add_argument("result")
-    metrics.add_argument("--scenario", required=True)
-    metrics.add_argument("--reference", help="the compared scenario's result (fig13: fig14's, fig15: fig16's)")
+    metrics.add_argument("--scenario", help="also check this scenario's criteria")
+    metrics.add_argument("--reference", help="the compared scenario's result (" + ", ".join(
+        f"{k}: {v}'s" for k, v in REFERENCE_OF.items()) + ")")
     metrics.set_defaults(run=_metrics)
+
+    comp = commands.add_parser("compare", help="per-variable max and RMS difference of two results and their "
+                                               "figures side by side; exit 1 beyond the tolerance")
+    comp.add_argument("a", metavar="A", help="result CSV")
+    comp.add_argument("b", metavar="B", help="reference result CSV (interpolated onto A's times)")
+    comp.add_argument("--rtol", type=float, default=1e-3, help="relative tolerance, of max |B| (default 1e-3)")
+    comp.add_argument("--atol", type=float, default=0.0, help="absolute tolerance (default 0)")
+    comp.add_argument("--variables", nargs="+", metavar="INSTANCE.VAR", help="compare these (default: all common)")
+    comp.set_defaults(run=_compare)
 
     plot = commands.add_parser("plot", help="draw a result in its paper figure's layout (PNG)")
     plot.add_argument("result")

@@ -6,7 +6,9 @@ frequency; its "6 rad/s component" is that sinusoid's amplitude; "p-p" is max - 
 """
 from __future__ import annotations
 
+import csv
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,29 +19,52 @@ from .core.equilibrium import MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, steady_
 from .core.kinematics import jacobian
 from .core.parameters import PlatformParameters
 from .scenarios import RIG_HAT_ERRORS, RIG_PLATFORM_ACCEL_OFFSET
+from .summary import RunSummary
 BASE_OMEGA = 6.0                          # rad/s, the paper's base frequency
 M_P, J_P, PAYLOAD = 9.1392, 0.37326, 2.0  # plant truth (Table 1) and the fig12 payload, kg / kg m^2
 
 
 @dataclass
 class Criterion:
+    """A figure of a result against its limit; with an infinite limit it is for information
+    (always passed, printed INFO)."""
     name: str
     value: float
     limit: float
     unit: str
     passed: bool
 
+    @property
+    def informational(self) -> bool:
+        return math.isinf(self.limit)
+
     def line(self) -> str:
+        if self.informational:
+            return f"INFO  {self.name}: {self.value:.4g} {self.unit}".rstrip()
         verdict = "PASS" if self.passed else "FAIL"
         return f"{verdict}  {self.name}: {self.value:.4g} {self.unit} (limit {self.limit:.4g} {self.unit})"
 
 
+def info(name: str, value: float, unit: str) -> Criterion:
+    """An informational row."""
+    return Criterion(name, value, math.inf, unit, True)
+
+
 def load(path: str | Path) -> dict[str, np.ndarray]:
-    """A result CSV (fmpy's format) as {column: array}."""
-    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
-    if data.dtype.names is None or "time" not in data.dtype.names:
-        raise ValueError(f"{path}: not a result CSV with a 'time' column")
-    return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+    """A result CSV (fmpy's format) as {column: array}; ValueError when it is not one or has no rows."""
+    with open(path, newline="") as f:
+        header = next(csv.reader(f), [])
+        if "time" not in header:
+            raise ValueError(f"{path}: not a result CSV with a 'time' column")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)   # numpy's "no data": said below in one line
+                data = np.loadtxt(f, delimiter=",", ndmin=2, dtype=float)
+        except ValueError as e:
+            raise ValueError(f"{path}: not a result CSV of numbers ({e})") from None
+    if data.shape[0] == 0:
+        raise ValueError(f"{path}: the result has no rows")
+    return {name: data[:, i] for i, name in enumerate(header)}
 
 
 def _window(result, name, t0, t1):
@@ -102,6 +127,32 @@ def _rig_drift_expected():
         hats = hats.scaled(1.0 + error, [name])
     return {"fig13": steady_heave_drift(hats, mode=MODE_ACTIVE_FORCE, accel_offset=RIG_PLATFORM_ACCEL_OFFSET),
             "fig14": steady_heave_drift(hats, mode=MODE_EQUILIBRIUM_POINT, accel_offset=RIG_PLATFORM_ACCEL_OFFSET)}
+
+
+# The scenarios that compare with another's result (--reference): scenario -> the reference's scenario.
+REFERENCE_OF = {"fig13": "fig14", "fig15": "fig16"}
+
+
+def generic(s: RunSummary) -> list[Criterion]:
+    """Informational figures of any result from its summary (summary.summarize, the whole run):
+    the stroke alarm, amplifier saturation, residual RMS and p-p, RMS attenuation, the base
+    estimator's RMS errors; what the result lacks is left out."""
+    out = []
+    if s.stroke_alarm_share is not None:
+        out.append(info(f"stroke alarm (±{s.stroke * 1e3:g} mm), share of the run", s.stroke_alarm_share * 100, "%"))
+    out += [info(f"actuator {k} amplifier at ±{s.V_max:g} V, share of the run", v * 100, "%")
+            for k, v in s.saturation_share.items()]
+    for label, c, scale, unit in (("heave", s.heave, 1e3, "mm"), ("pitch", s.pitch, math.degrees(1), "deg")):
+        if c.residual_rms is not None:
+            out.append(info(f"residual {label} RMS", c.residual_rms * scale, unit))
+            out.append(info(f"residual {label} p-p", c.residual_peak_to_peak * scale, unit))
+        if c.attenuation is not None:
+            out.append(info(f"{label} RMS attenuation 1 - RMS(platform)/RMS(base)", c.attenuation * 100, "%"))
+    for truth, error in s.estimator_rms_error.items():
+        base = s.heave.base_rms if truth.startswith("y") else s.pitch.base_rms
+        if truth in ("y", "phi") and base:
+            out.append(info(f"base estimator RMS error of {truth}, % of the base's RMS", 100 * error / base, "%"))
+    return out
 
 
 def evaluate(scenario: str, result: dict, reference: dict | None = None) -> list[Criterion]:
@@ -209,3 +260,43 @@ def _ratio(C, name, value, base, limit):
 def _relative(C, name, value, truth, tolerance):
     error = abs(value - truth) / truth
     return C(name + f" (truth {truth:.5g})", error * 100, tolerance * 100, "% error", error <= tolerance)
+
+
+@dataclass
+class Difference:
+    """One variable of two results on A's time grid (B interpolated onto it)."""
+    name: str
+    max_abs: float
+    rms: float
+    tolerance: float                  # atol + rtol * max |B|
+
+    @property
+    def passed(self) -> bool:
+        return self.max_abs <= self.tolerance
+
+
+def compare(a: dict, b: dict, rtol: float = 1e-3, atol: float = 0.0,
+            variables: list[str] | None = None) -> list[Difference]:
+    """Per-variable max and RMS of A - B over the times both results cover, B linearly
+    interpolated onto A's samples there; a variable passes when its largest difference is
+    within atol + rtol * max |B| (the reference's scale, as fmpy.util.validate_result bands
+    the reference by its range). `variables` defaults to every column both hold.
+    ValueError when the runs do not overlap in time or a named variable is missing."""
+    ta, tb = a["time"], b["time"]
+    t0, t1 = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+    if t0 > t1:
+        raise ValueError(f"the results do not overlap in time (A {ta[0]:g}..{ta[-1]:g} s, B {tb[0]:g}..{tb[-1]:g} s)")
+    names = variables or [n for n in a if n != "time" and n in b]
+    for name in names:
+        for label, result in (("A", a), ("B", b)):
+            if name not in result:
+                raise ValueError(f"result {label} has no column {name!r}")
+    keep = (ta >= t0) & (ta <= t1)
+    same_grid = len(ta) == len(tb) and np.array_equal(ta, tb)
+    out = []
+    for name in names:
+        other = b[name][keep] if same_grid else np.interp(ta[keep], tb, b[name])
+        diff = a[name][keep] - other
+        out.append(Difference(name, float(np.max(np.abs(diff))), float(np.sqrt(np.mean(diff ** 2))),
+                              atol + rtol * float(np.max(np.abs(b[name])))))
+    return out

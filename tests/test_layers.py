@@ -21,7 +21,7 @@ LAYERS = [
     (f"{NAME}.ssp",),
     (f"{NAME}.scenarios",),
     (f"{NAME}.master",),
-    (f"{NAME}.metrics", f"{NAME}.plots"),
+    (f"{NAME}.metrics", f"{NAME}.plots", f"{NAME}.summary"),
     (f"{NAME}.export", f"{NAME}.compliance"),
     (f"{NAME}.cli",),
 ]

@@ -1,0 +1,273 @@
+"""What a run did, at a glance: the summary `dynplat simulate` prints after every run.
+
+It works for any system: the Platform is the component whose FMU is Platform.fmu (else the
+instance named Platform); the base motion is what the SSP connects into the Platform's inputs
+y, phi (and their rates), with the connections' linear transformations applied, so a vendor
+vessel behind an adapter is read as the Platform sees it. Without a system the columns
+`Platform.*` and `BaseMotion.*` (else `VesselAdapter.*`) are read. Whatever the result does
+not hold, the summary names as unknown instead of guessing.
+
+Shares are fractions of the recorded samples; RMS values are about zero (x and theta are
+measured from the desired mean position, y and phi from the base's datum) over the whole run.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .core.kinematics import lengths
+from .fmi.registry import slave_class
+
+PLATFORM, ESTIMATOR = "Platform", "BaseEstimator"
+FALLBACK_BASES = ("BaseMotion", "VesselAdapter")
+GEOMETRY = ("R", "a", "h", "stroke", "V_max")    # the Platform parameters the summary needs
+ESTIMATES = {"y": "y_est", "y_dot": "y_dot_est", "phi": "phi_est", "phi_dot": "phi_dot_est"}
+SATURATION_SHARE = 0.01   # amplifier at its limit for more than 1 % of the run: a warning
+SHIP_PITCH_MAX = 0.35     # rad (20 deg): no ship pitches more; larger values are degrees read as rad
+FULL_SCALE_RATIO = 4.0    # base heave p-p at least 4 full strokes: a full-scale motion, not a sign slip
+SCALE_DOC = "docs/vendor_vessel.md"
+
+
+@dataclass
+class Channel:
+    """Heave (m) or pitch (rad): the platform's residual against the base motion."""
+    residual_rms: float | None = None
+    residual_peak: float | None = None          # max |platform|
+    residual_peak_to_peak: float | None = None
+    base_rms: float | None = None
+    base_peak_to_peak: float | None = None
+    attenuation: float | None = None        # 1 - RMS(platform) / RMS(base)
+
+
+@dataclass
+class RunSummary:
+    """The figures of one run (SI units; shares as fractions of the recorded samples).
+    None means the result does not hold what the figure needs; `unknown` says what."""
+    simulated_time: float
+    wall_time: float | None
+    real_time_factor: float | None          # simulated time / wall time: > 1 is faster than real time
+    stroke: float                           # m, about the nominal actuator length
+    V_max: float                            # V
+    stroke_alarm_share: float | None = None
+    stroke_alarm_first: float | None = None  # s, first instant on an end stop
+    end_stops: dict = field(default_factory=dict)    # actuator -> {"share", "first"} (only those that hit)
+    saturation_share: dict = field(default_factory=dict)   # actuator -> share at +-V_max
+    heave: Channel = field(default_factory=Channel)
+    pitch: Channel = field(default_factory=Channel)
+    estimator_rms_error: dict = field(default_factory=dict)  # y, y_dot, phi, phi_dot -> RMS(estimate - truth)
+    warnings: list[str] = field(default_factory=list)
+    unknown: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def lines(self) -> list[str]:
+        """The summary for the terminal, one figure per line, warnings last."""
+        speed = (f" (wall {self.wall_time:.3g} s, RTF {self.real_time_factor:.3g})"
+                 if self.real_time_factor is not None else "")
+        out = [f"simulated {self.simulated_time:.6g} s{speed}"]
+        if self.stroke_alarm_share is not None:
+            first = f", first at {self.stroke_alarm_first:.4g} s" if self.stroke_alarm_first is not None else ""
+            which = "".join(f"; actuator {k} {_pct(v['share'])} from {v['first']:.4g} s"
+                            for k, v in self.end_stops.items())
+            out.append(f"stroke alarm (±{_mm(self.stroke)}): {_pct(self.stroke_alarm_share)} of the run{first}{which}")
+        if self.saturation_share:
+            out.append(f"amplifier at ±{self.V_max:g} V: " + ", ".join(
+                f"actuator {k} {_pct(v)}" for k, v in self.saturation_share.items()))
+        for label, c, show in (("heave", self.heave, _mm), ("pitch", self.pitch, _deg)):
+            parts = []
+            if c.residual_rms is not None:
+                parts.append(f"residual RMS {show(c.residual_rms)}, max {show(c.residual_peak)}, "
+                             f"p-p {show(c.residual_peak_to_peak)}")
+            if c.base_rms is not None:
+                parts.append(f"base RMS {show(c.base_rms)}, p-p {show(c.base_peak_to_peak)}")
+            if c.attenuation is not None:
+                parts.append(f"RMS attenuation {_pct(c.attenuation)}")
+            if parts:
+                out.append(f"{label}: " + "; ".join(parts))
+        if self.estimator_rms_error:
+            units = {"y": _mm, "y_dot": lambda v: f"{v * 1e3:.3g} mm/s", "phi": _deg,
+                     "phi_dot": lambda v: f"{math.degrees(v):.3g} deg/s"}
+            out.append("base estimator RMS error: " + ", ".join(
+                f"{k} {units[k](v)}" for k, v in self.estimator_rms_error.items()))
+        out += [f"cannot tell: {u}" for u in self.unknown]
+        out += [f"WARNING: {w}" for w in self.warnings]
+        return out
+
+
+def _pct(share: float) -> str:
+    return f"{share * 100:.3g} %"
+
+
+def _mm(metres: float) -> str:
+    """A length in mm, or in m from 1 m on (a full-scale motion)."""
+    return f"{metres:.3g} m" if abs(metres) >= 1 else f"{metres * 1e3:.3g} mm"
+
+
+def _deg(rad: float) -> str:
+    return f"{math.degrees(rad):.3g} deg"
+
+
+def _rms(v: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(v ** 2)))
+
+
+def _platform_name(system) -> str:
+    if system is None:
+        return PLATFORM
+    for c in system.components:
+        if Path(c.source).stem == PLATFORM:
+            return c.name
+    return PLATFORM
+
+
+def _platform_parameters(system, name: str, overrides: dict | None) -> dict[str, float]:
+    """R, a, h, stroke, V_max: --set overrides, else the system's binding, else the FMU's default."""
+    ports = {p.name: p.start for p in slave_class(PLATFORM).ports() if p.name in GEOMETRY}
+    if system is not None and any(c.name == name for c in system.components):
+        ports.update({p.name: p.value for p in system.component(name).parameters if p.name in GEOMETRY})
+    for key, value in (overrides or {}).items():
+        instance, _, variable = key.partition(".")
+        if instance == name and variable in GEOMETRY:
+            ports[variable] = value
+    return {k: float(v) for k, v in ports.items()}
+
+
+def _base_signal(result, system, platform: str, port: str, unknown: list[str]):
+    """The Platform's base input `port` over the run as the Platform sees it, or None."""
+    if system is None:
+        for instance in FALLBACK_BASES:
+            if f"{instance}.{port}" in result:
+                return result[f"{instance}.{port}"]
+        unknown.append(f"the base {port} (no column {' or '.join(f'{i}.{port}' for i in FALLBACK_BASES)})")
+        return None
+    connection = next((c for c in system.connections if (c.end_element, c.end_connector) == (platform, port)), None)
+    if connection is None:
+        unknown.append(f"the base {port} (nothing is connected to {platform}.{port})")
+        return None
+    column = f"{connection.start_element}.{connection.start_connector}"
+    if column not in result:
+        unknown.append(f"the base {port} ({column} is not recorded)")
+        return None
+    units = [next((k.unit for k in system.component(e).connectors if k.name == n), None)
+             for e, n in ((connection.start_element, connection.start_connector), (platform, port))]
+    if None not in units and units[0] != units[1] and not connection.suppress_unit_conversion:
+        unknown.append(f"the base {port} ({column} -> {platform}.{port} converts {units[0]} to {units[1]})")
+        return None
+    t = connection.transformation
+    return result[column] if t is None else t.factor * result[column] + t.offset
+
+
+def summarize(result: dict[str, np.ndarray], system=None, wall_time: float | None = None,
+              overrides: dict | None = None) -> RunSummary:
+    """The summary of one run.
+
+    Parameters
+    ----------
+    result : {column: samples}, a result CSV as metrics.load reads it (time in s).
+    system : the ssp.model.System that ran, or None to read the columns by their usual names.
+    wall_time : s the run took, or None.
+    overrides : the run's --set values {"Instance.variable": value}; the Platform's R, a, h,
+        stroke and V_max among them take precedence over the system's bindings.
+    """
+    t = result["time"]
+    simulated = float(t[-1] - t[0])
+    name = _platform_name(system)
+    p = _platform_parameters(system, name, overrides)
+    out = RunSummary(simulated, wall_time, simulated / wall_time if wall_time else None, p["stroke"], p["V_max"])
+    unknown = out.unknown
+    _end_stops(out, result, name, p, t)
+    for k in (1, 2):
+        column = f"{name}.V{k}_applied"
+        if column in result:
+            out.saturation_share[k] = float(np.mean(np.abs(result[column]) >= p["V_max"] * (1 - 1e-9)))
+        else:
+            unknown.append(f"amplifier saturation of actuator {k} ({column} is not recorded)")
+    base = {port: _base_signal(result, system, name, port, unknown) for port in ESTIMATES}
+    for channel, platform, port in ((out.heave, "x", "y"), (out.pitch, "theta", "phi")):
+        column = f"{name}.{platform}"
+        if column in result:
+            channel.residual_rms = _rms(result[column])
+            channel.residual_peak = float(np.max(np.abs(result[column])))
+            channel.residual_peak_to_peak = float(np.ptp(result[column]))
+        else:
+            unknown.append(f"the platform's {platform} ({column} is not recorded)")
+        if base[port] is not None:
+            channel.base_rms = _rms(base[port])
+            channel.base_peak_to_peak = float(np.ptp(base[port]))
+            if channel.residual_rms is not None and channel.base_rms > 0:
+                channel.attenuation = 1 - channel.residual_rms / channel.base_rms
+    estimator = _estimator_name(system)
+    for truth, estimate in ESTIMATES.items():
+        column = f"{estimator}.{estimate}"
+        if column in result and base[truth] is not None:
+            out.estimator_rms_error[truth] = _rms(result[column] - base[truth])
+    out.warnings = _warnings(out, base)
+    return out
+
+
+def _estimator_name(system) -> str:
+    if system is None:
+        return ESTIMATOR
+    return next((c.name for c in system.components if Path(c.source).stem == ESTIMATOR), ESTIMATOR)
+
+
+def _end_stops(out: RunSummary, result, name: str, p: dict, t: np.ndarray) -> None:
+    """Stroke-alarm share and first instant; which actuator from l1, l2 against the nominal
+    lengths (the plant's: X = Y = 0) and the stroke."""
+    nominal = lengths(0.0, 0.0, 0.0, 0.0, p["R"], p["a"], p["h"])
+    on_stop = {}
+    for k in (1, 2):
+        column = f"{name}.l{k}"
+        if column in result:
+            on_stop[k] = np.abs(result[column] - nominal[k - 1]) > p["stroke"]
+        else:
+            out.unknown.append(f"which actuator is on its end stop ({column} is not recorded)")
+    for k, stop in on_stop.items():
+        if stop.any():
+            out.end_stops[k] = {"share": float(np.mean(stop)), "first": float(t[np.argmax(stop)])}
+    alarm_column = f"{name}.stroke_alarm"
+    if alarm_column in result:
+        alarm = result[alarm_column] > 0.5
+    elif len(on_stop) == 2:
+        alarm = on_stop[1] | on_stop[2]
+    else:
+        out.unknown.append(f"the stroke alarm ({alarm_column} is not recorded)")
+        return
+    out.stroke_alarm_share = float(np.mean(alarm))
+    out.stroke_alarm_first = float(t[np.argmax(alarm)]) if alarm.any() else None
+
+
+def _warnings(s: RunSummary, base: dict) -> list[str]:
+    """Plain words for what is physically off."""
+    stroke = f"±{_mm(s.stroke)}"
+    out = []
+    heave_pp = s.heave.base_peak_to_peak
+    too_large = heave_pp is not None and heave_pp > 2 * s.stroke
+    if s.stroke_alarm_share:
+        who = (" and ".join(f"actuator {k} {_pct(v['share'])} from {v['first']:.3g} s" for k, v in s.end_stops.items())
+               or f"{_pct(s.stroke_alarm_share)} from {s.stroke_alarm_first:.3g} s")
+        why = f"the base motion exceeds the {stroke} stroke" if too_large else f"the platform leaves its {stroke} stroke"
+        out.append(f"on the end stops ({_pct(s.stroke_alarm_share)} of the run from {s.stroke_alarm_first:.3g} s; "
+                   f"{who}): {why} - check signs, lever arm and scale")
+    saturated = {k: v for k, v in s.saturation_share.items() if v > SATURATION_SHARE}
+    if saturated:
+        out.append(" and ".join(f"amplifier {k} at ±{s.V_max:g} V {_pct(v)} of the run" for k, v in saturated.items())
+                   + ": the actuators cannot follow the commands - check the base motion's size and the controller")
+    for label, c in (("heave", s.heave), ("pitch", s.pitch)):
+        # on the end stops the platform is pushed by the base: the end-stop warning says why
+        if c.attenuation is not None and c.attenuation < 0 and not s.stroke_alarm_share:
+            out.append(f"the platform moves more than the base in {label} (RMS attenuation {_pct(c.attenuation)}): "
+                       f"check the {label} sign")
+    if too_large:
+        hint = (f"a full-scale vessel motion? Froude-scale it (lengths / lambda, times / sqrt(lambda); {SCALE_DOC})"
+                if heave_pp >= FULL_SCALE_RATIO * 2 * s.stroke else "check the heave sign, the lever arm and the scale")
+        out.append(f"base heave p-p {_mm(heave_pp)} against a {stroke} stroke: {hint}")
+    if base["phi"] is not None and np.max(np.abs(base["phi"])) > SHIP_PITCH_MAX:
+        peak = float(np.max(np.abs(base["phi"])))
+        out.append(f"base pitch up to {peak:.3g} rad ({math.degrees(peak):.3g} deg), more than a ship pitches "
+                   f"({SHIP_PITCH_MAX:g} rad): pitch in degrees? The ports take rad")
+    return out
