@@ -281,12 +281,14 @@ def compare(a: dict, b: dict, rtol: float = 1e-3, atol: float = 0.0,
     interpolated onto A's samples there; a variable passes when its largest difference is
     within atol + rtol * max |B| (the reference's scale, as fmpy.util.validate_result bands
     the reference by its range). `variables` defaults to every column both hold.
-    ValueError when the runs do not overlap in time or a named variable is missing."""
+    ValueError when the runs do not overlap in time, share no variable or lack a named one."""
     ta, tb = a["time"], b["time"]
     t0, t1 = max(ta[0], tb[0]), min(ta[-1], tb[-1])
     if t0 > t1:
         raise ValueError(f"the results do not overlap in time (A {ta[0]:g}..{ta[-1]:g} s, B {tb[0]:g}..{tb[-1]:g} s)")
     names = variables or [n for n in a if n != "time" and n in b]
+    if not names:
+        raise ValueError("the results have no variable in common")
     for name in names:
         for label, result in (("A", a), ("B", b)):
             if name not in result:

@@ -248,10 +248,10 @@ def _warnings(s: RunSummary, base: dict) -> list[str]:
     heave_pp = s.heave.base_peak_to_peak
     too_large = heave_pp is not None and heave_pp > 2 * s.stroke
     if s.stroke_alarm_share:
-        who = (" and ".join(f"actuator {k} {_pct(v['share'])} from {v['first']:.3g} s" for k, v in s.end_stops.items())
-               or f"{_pct(s.stroke_alarm_share)} from {s.stroke_alarm_first:.3g} s")
+        who = (" and ".join(f"actuator {k} {_pct(v['share'])} from {v['first']:.4g} s" for k, v in s.end_stops.items())
+               or f"{_pct(s.stroke_alarm_share)} from {s.stroke_alarm_first:.4g} s")
         why = f"the base motion exceeds the {stroke} stroke" if too_large else f"the platform leaves its {stroke} stroke"
-        out.append(f"on the end stops ({_pct(s.stroke_alarm_share)} of the run from {s.stroke_alarm_first:.3g} s; "
+        out.append(f"on the end stops ({_pct(s.stroke_alarm_share)} of the run from {s.stroke_alarm_first:.4g} s; "
                    f"{who}): {why} - check signs, lever arm and scale")
     saturated = {k: v for k, v in s.saturation_share.items() if v > SATURATION_SHARE}
     if saturated:

@@ -73,7 +73,8 @@ def test_b_on_another_grid_is_interpolated_onto_a_times(tmp_path, capsys):
 def test_compare_user_mistakes_are_one_line_exit_2(tmp_path, capsys):
     a = _write(tmp_path / "a.csv", _result())
     for args in (("compare", a, str(tmp_path / "missing.csv")), ("compare", a, a, "--variables", "Platform.nope"),
-                 ("compare", a, a, "--rtol", "-1")):
+                 ("compare", a, a, "--rtol", "-1"),
+                 ("compare", a, _write(tmp_path / "other.csv", {"time": np.arange(N) * 0.01, "Vessel.down": np.zeros(N)}))):
         code, _, err = _run(capsys, *args)
         assert code == 2 and len(err.strip().splitlines()) == 1, (args, err)
 
