@@ -48,7 +48,7 @@ class RunSummary:
     None means the result does not hold what the figure needs; `unknown` says what."""
     simulated_time: float
     wall_time: float | None
-    real_time_factor: float | None          # simulated time / wall time: > 1 is faster than real time
+    real_time_factor: float | None          # wall time / simulated time, the project's RTF: < 1 is faster than real time
     stroke: float                           # m, about the nominal actuator length
     V_max: float                            # V
     stroke_alarm_share: float | None = None
@@ -177,7 +177,7 @@ def summarize(result: dict[str, np.ndarray], system=None, wall_time: float | Non
     simulated = float(t[-1] - t[0])
     name = _platform_name(system)
     p = _platform_parameters(system, name, overrides)
-    out = RunSummary(simulated, wall_time, simulated / wall_time if wall_time else None, p["stroke"], p["V_max"])
+    out = RunSummary(simulated, wall_time, wall_time / simulated if wall_time and simulated > 0 else None, p["stroke"], p["V_max"])
     unknown = out.unknown
     _end_stops(out, result, name, p, t)
     for k in (1, 2):

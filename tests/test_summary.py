@@ -44,7 +44,7 @@ def _synthetic():
 
 def test_end_stop_share_and_first_instant_are_exact():
     s = summarize(_synthetic(), None, wall_time=5.0)
-    assert s.simulated_time == pytest.approx(10.0) and s.real_time_factor == pytest.approx(2.0)
+    assert s.simulated_time == pytest.approx(10.0) and s.real_time_factor == pytest.approx(0.5)
     assert s.stroke == STROKE and s.V_max == V_MAX
     assert s.stroke_alarm_share == (200 + 101) / 1001 and s.stroke_alarm_first == 2.0
     assert s.end_stops == {1: {"share": 200 / 1001, "first": 2.0}, 2: {"share": 101 / 1001, "first": 6.0}}
