@@ -17,9 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .fmi.registry import FMU_CLASSES, slave_class
-from .fmi.ports import REAL
-from .ssp.model import Component, Connection, Connector, Event, Parameter, System
-from .ssp.writer import without_unconnected_inputs
+from .ssp.model import Component, Connection, Event, System
+from .ssp.writer import component_from_ports, without_unconnected_inputs
 
 BASE = ("y", "y_dot", "y_ddot", "phi", "phi_dot", "phi_ddot")
 
@@ -56,15 +55,7 @@ SYSID_START_ERROR = {"M_P": -0.20, "J_P": -0.20}
 def component(model: str, **parameters) -> Component:
     """A component of FMU `model` with every input and output as a connector and the given
     parameters bound (also declared as parameter connectors, as libcosim wants them)."""
-    ports = {p.name: p for p in slave_class(model).ports()}
-    unknown = sorted(set(parameters) - {n for n, p in ports.items() if p.causality == "parameter"})
-    if unknown:
-        raise ValueError(f"{model} has no parameter {unknown[0]!r}")
-    connectors = [Connector(p.name, p.causality, p.type, p.unit if p.type == REAL else None)
-                  for p in ports.values() if p.causality in ("input", "output") or p.name in parameters]
-    bound = [Parameter(name, value, ports[name].type, ports[name].unit if ports[name].type == REAL else None)
-             for name, value in parameters.items()]
-    return Component(model, f"resources/{model}.fmu", connectors, bound)
+    return component_from_ports(model, f"resources/{model}.fmu", slave_class(model).ports(), parameters)
 
 
 def _hats(errors: dict[str, float], model: str) -> dict:

@@ -1,4 +1,5 @@
 """The built FMUs through the FMI C API: validity, declared interface, glue, state, errors, isolation."""
+import dataclasses
 import math
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from fmpy.validation import validate_fmu
 
 from dynplat_fmu.fmi.registry import FMU_CLASSES
 from dynplat_fmu.core.base_motion import IrregularSea
+from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
 from fmi_host import ERROR, OK, WARNING, start, vr
@@ -297,7 +299,9 @@ def test_negative_payload_mass_is_refused(hosts):
     assert any("payload_mass" in m for _, _, m in host.messages)
 
 
-@pytest.mark.parametrize("name, value", [("M_P", -1.0), ("R_T", 0.0), ("stroke", 0.0), ("K_B", -5.0)])
+# At their declared minimum 0 (an FMI minimum is inclusive), which the core refuses: below it the
+# FMU refuses the value when set (test_declared_range_drives_port_and_core_check).
+@pytest.mark.parametrize("name, value", [("M_P", 0.0), ("R_T", 0.0), ("stroke", 0.0), ("K_B", 0.0)])
 def test_impossible_parameter_refused_at_initialisation(hosts, name, value):
     host = hosts("Platform")
     host.fmu.setupExperiment(startTime=0.0)
@@ -308,6 +312,42 @@ def test_impossible_parameter_refused_at_initialisation(hosts, name, value):
     host.fmu.setReal(vr(host, name), [getattr(PlatformParameters(), name)])  # still initialising: fix it
     assert host.status("exitInitializationMode") == OK
     assert host.status("doStep", 0.0, H) == OK
+
+
+@pytest.mark.parametrize("model, declared, name, suffix", [("Platform", PlatformParameters, "M_P", ""),
+                                                         ("Platform", PlatformParameters, "K_E", ""),
+                                                         ("EquilibriumPoint", HatParameters, "K_E", "_hat")])
+def test_declared_range_drives_port_and_core_check(hosts, model, declared, name, suffix):
+    # One field declares unit, description and range: the built FMU's variable shows them and
+    # refuses a value below the minimum when set, and the core's validate() refuses it too.
+    declaration = {f.name: f for f in dataclasses.fields(declared)}[name]
+    unit, description, least = (declaration.metadata[k] for k in ("unit", "description", "min"))
+    host = hosts(model)
+    variable = next(v for v in host.model_description.modelVariables if v.name == name + suffix)
+    assert (variable.unit, variable.description, float(variable.min), variable.max) == (unit, description, least,
+                                                                                         None)
+    assert float(variable.start) == declaration.default
+    below = least - 1.0
+    host.fmu.setupExperiment(startTime=0.0)
+    host.fmu.enterInitializationMode()
+    assert host.status("setReal", vr(host, name + suffix), [below]) == ERROR
+    assert any(s == ERROR and f"{name}{suffix} = {below}" in m and "minimum" in m for s, _, m in host.messages)
+    with pytest.raises(ValueError, match=f"parameter {name} = {below!r} must be "):
+        declared(**{name: below}).validate()
+
+
+def test_hat_declarations_are_the_plant_declarations():
+    # A block's estimate carries the plant parameter's unit and range, and says it is an estimate;
+    # K_E and J_A estimates may be 0 (compensation off) where the plant's must be > 0.
+    plant = {f.name: f.metadata for f in dataclasses.fields(PlatformParameters)}
+    for f in dataclasses.fields(HatParameters):
+        assert f.default == getattr(PlatformParameters(), f.name)
+        assert f.metadata["unit"] == plant[f.name]["unit"] and f.metadata["min"] == plant[f.name]["min"]
+        assert f.metadata["description"] == f"the block's estimate of the {plant[f.name]['description']}"
+    HatParameters(K_E=0.0, J_A=0.0).validate()
+    for name in ("K_E", "J_A"):
+        with pytest.raises(ValueError, match=f"parameter {name} = 0.0 must be > 0"):
+            PlatformParameters(**{name: 0.0}).validate()
 
 
 def test_non_finite_parameter_refused_when_set(hosts):

@@ -25,10 +25,11 @@ import dataclasses
 import math
 from dataclasses import dataclass, fields
 
+from .declare import check, estimate_of, is_finite_number
 from .kinematics import interior_angles
 from .parameters import PlatformParameters
 
-_PLANT = PlatformParameters()
+_PLANT = {f.name: f for f in fields(PlatformParameters)}
 
 # Tolerance on the switch-on time, s: the master's time grid t_k = t_0 + k h is exact only to
 # rounding, and t_on = 5 s must switch on at the step whose time prints as 5 s. 1 ns is far
@@ -36,47 +37,36 @@ _PLANT = PlatformParameters()
 _T_ON_TOLERANCE = 1e-9
 
 
-def _is_finite_number(value) -> bool:
-    try:
-        return math.isfinite(value)
-    except TypeError:
-        return False
+def _estimate(name: str, **changes):
+    return estimate_of(_PLANT[name], **changes)
 
 
 @dataclass
 class HatParameters:
     """A controller block's own estimates of the plant parameters (SI units).
 
-    Defaults are the plant defaults (paper Table 1 and the SPEC §2 geometry).
+    Each field is the plant parameter's declaration (PlatformParameters) read as an estimate:
+    the same default, unit and range. Defaults are the plant defaults (paper Table 1 and the
+    SPEC §2 geometry).
     """
 
-    R_T: float = _PLANT.R_T    # motor terminal resistance, ohm
-    K_T: float = _PLANT.K_T    # torque constant, N m/A
-    K_B: float = _PLANT.K_B    # ball-screw ratio, rad/m
-    K_E: float = _PLANT.K_E    # back-e.m.f. constant, V s/rad
-    C_f: float = _PLANT.C_f    # motor viscous friction, N m s/rad
-    J_A: float = _PLANT.J_A    # rotor + screw inertia, kg m^2
-    M_P: float = _PLANT.M_P    # platform mass (incl. a centred payload), kg
-    J_P: float = _PLANT.J_P    # platform pitch inertia, kg m^2
-    R: float = _PLANT.R        # centroid to platform joint, m
-    a: float = _PLANT.a        # base reference point to base joint, m
-    h: float = _PLANT.h        # platform centroid height above the base point at X = 0, m
-
-    # A zero here is meaningful: it switches the matching compensation off (C_f = 0: no
-    # friction feedforward, ...). The others divide or set the geometry and must be > 0.
-    _NON_NEGATIVE = ("K_E", "C_f", "J_A")
+    R_T: float = _estimate("R_T")
+    K_T: float = _estimate("K_T")
+    K_B: float = _estimate("K_B")
+    # A zero estimate of K_E or J_A is meaningful: it switches the matching compensation off
+    # (as C_f = 0, which the plant allows too: no friction feedforward).
+    K_E: float = _estimate("K_E", min_exclusive=False)
+    C_f: float = _estimate("C_f")
+    J_A: float = _estimate("J_A", min_exclusive=False)
+    M_P: float = _estimate("M_P")
+    J_P: float = _estimate("J_P")
+    R: float = _estimate("R")
+    a: float = _estimate("a")
+    h: float = _estimate("h")
 
     def validate(self) -> None:
         """Raise ValueError naming the first non-finite or impossible estimate."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not _is_finite_number(value):
-                raise ValueError(f"hat parameter {f.name} = {value!r} is not a finite number")
-            if f.name in self._NON_NEGATIVE:
-                if value < 0.0:
-                    raise ValueError(f"hat parameter {f.name} = {value} must be >= 0")
-            elif value <= 0.0:
-                raise ValueError(f"hat parameter {f.name} = {value} must be > 0")
+        check(self, "hat parameter")
 
     def scaled(self, factor: float, names=None) -> "HatParameters":
         """A copy with the named estimates (default: all but the geometry R, a, h)
@@ -104,7 +94,7 @@ class Enable:
     """
 
     def __init__(self, *, t_on: float = 0.0, enabled: bool = True):
-        if not _is_finite_number(t_on):
+        if not is_finite_number(t_on):
             raise ValueError(f"parameter t_on = {t_on!r} must be a finite time in s")
         self.t_on = float(t_on)
         self.enabled = bool(enabled)

@@ -16,7 +16,10 @@ from __future__ import annotations
 import math
 
 from .block_parts import Enable, InputGuard
+from .declare import check_integer
 from .sensors import _quantise
+
+DAC_BITS_RANGE = (1, 32)   # the DAC's resolution, bits: its levels count in a 32-bit integer
 
 
 class ControlSum:
@@ -36,8 +39,7 @@ class ControlSum:
                  t_on: float = 0.0, enabled: bool = True):
         if not (math.isfinite(V_max) and V_max > 0.0):
             raise ValueError(f"parameter V_max = {V_max!r} must be > 0 V")
-        if not (isinstance(dac_bits, int) and 1 <= dac_bits <= 32):
-            raise ValueError(f"parameter dac_bits = {dac_bits!r} must be an integer 1..32")
+        check_integer("dac_bits", dac_bits, DAC_BITS_RANGE)
         self.V_max = float(V_max)
         self.dac = bool(dac)
         self.dac_bits = dac_bits

@@ -21,11 +21,13 @@ from typing import NamedTuple
 import numpy as np
 
 from .block_parts import Enable, HatParameters, InputGuard
-from .filters import Integrator, analog_butterworth, butterworth, check_cutoff, step_biquad_pair
+from .declare import check_integer
+from .filters import MAX_ORDER, Integrator, analog_butterworth, butterworth, check_cutoff, step_biquad_pair
 
 E0_AT_START = 0
 E0_AT_T_ON = 1
 E0_GIVEN = 2
+LOWPASS_ORDER_RANGE = (0, MAX_ORDER)   # of L_E; 0: none
 
 # A real actuator stands far from the platform (alpha ~ 84 deg at rest); the bound only keeps
 # a broken angle signal (0 or pi) from making A singular.
@@ -169,8 +171,7 @@ class DriftCompensation:
                  alarm_bounds=(0.04, 0.2), t_on: float = 0.0, enabled: bool = True):
         hats = HatParameters() if hats is None else hats
         hats.validate()
-        if not (isinstance(lowpass_order, int) and 0 <= lowpass_order <= 8):
-            raise ValueError(f"parameter lowpass_order = {lowpass_order!r} must be an integer 0..8")
+        check_integer("lowpass_order", lowpass_order, LOWPASS_ORDER_RANGE)
         check_cutoff("lowpass_cutoff_hz", lowpass_cutoff_hz, sample_time)
         if E0_mode not in (E0_AT_START, E0_AT_T_ON, E0_GIVEN):
             raise ValueError(f"parameter E0_mode = {E0_mode!r} must be 0 (capture at the first "

@@ -20,12 +20,14 @@ from __future__ import annotations
 import math
 
 from .block_parts import Enable, HatParameters, InputGuard
-from .filters import butterworth, check_cutoff, step_biquad_pair
+from .declare import check_integer
+from .filters import MAX_ORDER, butterworth, check_cutoff, step_biquad_pair
 from .kinematics import jacobian
 from .parameters import PlatformParameters
 
 MODE_EQUILIBRIUM_POINT = 1
 MODE_ACTIVE_FORCE = 2
+FILTER_ORDER_RANGE = (1, MAX_ORDER)   # of the low-pass L
 
 # A real actuator stands far from the platform (alpha ~ 84 deg at rest); the bound only keeps
 # a broken angle signal (0 or pi) from dividing by zero in A^-1.
@@ -67,8 +69,7 @@ class EquilibriumPoint:
         hats.validate()
         if mode not in (MODE_EQUILIBRIUM_POINT, MODE_ACTIVE_FORCE):
             raise ValueError(f"parameter mode = {mode!r} must be 1 (equilibrium point) or 2 (active force)")
-        if not (isinstance(filter_order, int) and 1 <= filter_order <= 8):
-            raise ValueError(f"parameter filter_order = {filter_order!r} must be an integer 1..8")
+        check_integer("filter_order", filter_order, FILTER_ORDER_RANGE)
         check_cutoff("cutoff_hz", cutoff_hz, sample_time)
         self.hats = hats
         self.mode = int(mode)

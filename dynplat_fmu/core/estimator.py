@@ -37,6 +37,8 @@ _TWO_PI = 2.0 * math.pi
 # change (a re-grid of every buffer): it sets the shortest step (docs/controllers.md, step range).
 MAX_BUFFER = 2 ** 17
 _EXTREMA_METHODS = ("quarter_cycle", "lag_corrected")
+# Orders n of the broadband double integrator's Butterworth D(s), at least 3: R is D's three lowest terms.
+HP_ORDER_RANGE = (3, 10)
 
 _COMMON_PARAMETERS = {
     "detection_cutoff_hz": 3.0,   # Hz, detection pre-filter cut-off
@@ -602,8 +604,9 @@ class BaseEstimator:
         if "corner" in p and not p["corner"] > 0.0:
             raise ValueError("corner must be > 0 rad/s")
         if "hp_order" in p:
-            if int(p["hp_order"]) != p["hp_order"] or not 3 <= p["hp_order"] <= 10:
-                raise ValueError("hp_order must be an integer 3..10")
+            lo, hi = HP_ORDER_RANGE
+            if int(p["hp_order"]) != p["hp_order"] or not lo <= p["hp_order"] <= hi:
+                raise ValueError(f"hp_order must be an integer {lo}..{hi}")
             for name in ("hp_corner", "hp_corner_pitch"):
                 if not (math.isfinite(p[name]) and 0.0 < p[name] < 0.05 / sample_time):
                     raise ValueError(f"{name} must lie in (0, {0.05 / sample_time:g}) rad/s")

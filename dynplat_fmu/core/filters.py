@@ -29,6 +29,10 @@ import warnings
 
 import numpy as np
 
+# The highest order of a block's Butterworth filter parameter: the orders the step bound above
+# holds for.
+MAX_ORDER = 8
+
 
 class SosFilter:
     """A cascade of biquads, y = H(z) u, evaluated sample by sample.

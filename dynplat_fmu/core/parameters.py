@@ -1,11 +1,23 @@
 """Physical parameters of the dynamic platform rig (paper Table 1, SPEC §2 geometry).
 
-All values SI. The names follow the paper's symbols so equations read like the paper.
+All values SI. The names follow the paper's symbols so equations read like the paper. Each
+field is the one declaration of its parameter (core/declare.py): the Platform FMU's ports and
+the controller blocks' estimates (block_parts.HatParameters) take unit, description and
+range from it.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from .declare import check, quantity
+
+
+def _positive(default, unit, description):
+    return quantity(default, unit, description, min=0.0, min_exclusive=True)
+
+
+def _non_negative(default, unit, description):
+    return quantity(default, unit, description, min=0.0)
 
 
 @dataclass
@@ -13,45 +25,33 @@ class PlatformParameters:
     """Plant parameters. Defaults are Table 1 of the paper plus the product's geometry."""
 
     # Table 1
-    C_f: float = 5e-6          # viscous friction coefficient of a motor, N m s/rad
-    J_A: float = 4.35e-9       # rotor + screw inertia of an actuator, kg m^2
-    J_P: float = 0.37326       # platform pitch inertia about its centroid, kg m^2
-    K_B: float = 1570.8        # ball-screw gear ratio, rad/m (motor angle per metre of stroke)
-    K_E: float = 0.0478        # back-e.m.f. constant, V s/rad
-    K_T: float = 0.04802       # torque constant, N m/A
-    M_P: float = 9.1392        # platform mass, kg
-    R: float = 0.2             # centroid to platform joint distance, m
-    R_B: float = 0.00525       # ball-screw mean radius, m (Table 1; K_B alone enters the model)
-    R_T: float = 1.5           # motor terminal resistance, ohm
+    C_f: float = _non_negative(5e-6, "N.m.s/rad", "viscous friction coefficient of a motor")
+    J_A: float = _positive(4.35e-9, "kg.m2", "rotor and screw inertia of an actuator")
+    J_P: float = _positive(0.37326, "kg.m2", "platform pitch inertia about its centroid")
+    K_B: float = _positive(1570.8, "rad/m", "ball-screw gear ratio (motor angle per metre of stroke)")
+    K_E: float = _positive(0.0478, "V.s/rad", "motor back-e.m.f. constant")
+    K_T: float = _positive(0.04802, "N.m/A", "motor torque constant")
+    M_P: float = _positive(9.1392, "kg", "platform mass")
+    R: float = _positive(0.2, "m", "platform centroid to platform joint distance")
+    R_B: float = _positive(0.00525, "m", "ball-screw mean radius (informative: K_B alone enters the model)")
+    R_T: float = _positive(1.5, "ohm", "motor terminal resistance")
     # Geometry (not in the paper; SPEC §2 defaults)
-    a: float = 0.25            # base reference point to base joint distance, m
-    h: float = 0.45            # height of the platform centroid above the base point at X = 0, m
-    g: float = 9.80665         # gravitational acceleration, m/s^2
+    a: float = _positive(0.25, "m", "base reference point to base joint distance")
+    h: float = _positive(0.45, "m", "height of the platform centroid above the base reference point at "
+                         "x = theta = 0")
+    g: float = _non_negative(9.80665, "m/s2", "gravitational acceleration")
     # Actuator non-idealities and limits
-    T_c: float = 0.0           # Coulomb friction torque of a motor, N m (the paper's "unknown disturbance")
-    omega_c: float = 2.0       # motor speed scale of the smooth Coulomb model T_c tanh(psi_dot/omega_c), rad/s
-    V_max: float = 24.0        # amplifier saturation, V
-    stroke: float = 0.05       # allowed stroke about the nominal length, m (end stops beyond)
-    k_stop: float = 1e6        # end-stop stiffness, N/m
-    c_stop: float = 2e3        # end-stop damping, N s/m
-
-    # Parameters that must be strictly positive for the model to mean anything.
-    _POSITIVE = ("J_A", "J_P", "K_B", "K_E", "K_T", "M_P", "R", "R_B", "R_T", "a", "h", "omega_c",
-                 "V_max", "stroke")
-    _NON_NEGATIVE = ("C_f", "g", "T_c", "k_stop", "c_stop")
+    T_c: float = _non_negative(0.0, "N.m", "Coulomb friction torque of a motor (the paper's unknown "
+                               "disturbance), smooth model T_c tanh(psi_dot/omega_c)")
+    omega_c: float = _positive(2.0, "rad/s", "motor speed scale of the smooth Coulomb friction")
+    V_max: float = _positive(24.0, "V", "amplifier saturation voltage")
+    stroke: float = _positive(0.05, "m", "allowed stroke about the nominal actuator length; end stops beyond")
+    k_stop: float = _non_negative(1e6, "N/m", "end-stop stiffness")
+    c_stop: float = _non_negative(2e3, "N.s/m", "end-stop damping")
 
     def validate(self) -> None:
         """Raise ValueError naming the first non-finite or physically impossible parameter."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise ValueError(f"parameter {f.name} = {value} is not finite")
-        for name in self._POSITIVE:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")
-        for name in self._NON_NEGATIVE:
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"parameter {name} = {getattr(self, name)} must be >= 0")
+        check(self)
 
     @property
     def c_v(self) -> float:

@@ -17,11 +17,15 @@ from __future__ import annotations
 import math
 
 from .block_parts import Enable, HatParameters, InputGuard
-from .filters import SosFilter, butterworth, cascade, check_cutoff
+from .declare import check_integer
+from .filters import MAX_ORDER, SosFilter, butterworth, cascade, check_cutoff
 
 MODE_DIVISION = 1
 MODE_LITERAL = 2
 MODE_RLS = 3
+# Orders of the high-pass H, of its band-limiting low-pass (0: none) and of the low-pass on the estimates.
+ORDER_RANGES = {"highpass_order": (1, MAX_ORDER), "bandlimit_order": (0, MAX_ORDER),
+                "estimate_order": (1, MAX_ORDER)}
 
 # A broken angle signal (0 or pi) must not turn A into nonsense; real angles are ~84 deg.
 _SIN_MIN = 0.1
@@ -171,11 +175,9 @@ class SystemIdentification:
         hats.validate()
         if mode not in self.MODES:
             raise ValueError(f"parameter mode = {mode!r} must be 1 (division), 2 (literal) or 3 (rls)")
-        for name, value, least in (("highpass_order", highpass_order, 1),
-                                   ("bandlimit_order", bandlimit_order, 0),
-                                   ("estimate_order", estimate_order, 1)):
-            if not (isinstance(value, int) and least <= value <= 8):
-                raise ValueError(f"parameter {name} = {value!r} must be an integer {least}..8")
+        for name, value in (("highpass_order", highpass_order), ("bandlimit_order", bandlimit_order),
+                            ("estimate_order", estimate_order)):
+            check_integer(name, value, ORDER_RANGES[name])
         for name, value in (("highpass_cutoff_hz", highpass_cutoff_hz),
                             ("bandlimit_cutoff_hz", bandlimit_cutoff_hz),
                             ("estimate_cutoff_hz", estimate_cutoff_hz)):

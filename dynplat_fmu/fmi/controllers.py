@@ -22,14 +22,16 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from ..core.control_sum import ControlSum
 from ..core.block_parts import HatParameters
-from ..core.drift import DriftCompensation
-from ..core.equilibrium import EquilibriumPoint
-from ..core.estimator import BaseEstimator, BaseEstimatorBlock
+from ..core.control_sum import DAC_BITS_RANGE, ControlSum
+from ..core.drift import E0_AT_START, E0_GIVEN, LOWPASS_ORDER_RANGE, DriftCompensation
+from ..core.equilibrium import FILTER_ORDER_RANGE, MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, EquilibriumPoint
+from ..core.estimator import HP_ORDER_RANGE, BaseEstimator, BaseEstimatorBlock
 from ..core.feedforward import Feedforward
-from ..core.sysid import SystemIdentification
-from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter
+from ..core.filters import MAX_ORDER
+from ..core.sysid import ORDER_RANGES, SystemIdentification
+from .platform import ANTIALIAS_CUTOFF_MIN
+from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter, parameters_of
 from .slave import DynplatSlave, changed_step
 
 # Parameter bounds (Hz, rad/s): low enough for any sea (the slowest swell is about 0.25 rad/s,
@@ -38,20 +40,11 @@ _CUTOFF_MIN = 0.01            # digital filter cut-off: 2 pi f h = 4.2e-5 at the
 _DETECTION_CUTOFF_MIN = 0.05  # BaseEstimator: its 45 s restart span fills 67 500 of MAX_BUFFER samples
 _OMEGA_MIN = 0.05             # BaseEstimator: pi/omega_min = 63 s fills 94 000 samples
 _CORNER_MIN = 0.05            # broadband corner, rad/s: corner h = 3.3e-5; its start-up decays over ~20 s
-_ANTIALIAS_CUTOFF_MIN = 1.0   # the modelled sensor filter (the Platform's own bound)
-_ORDER_MAX = 8
 _RLS_MEMORY_MIN = 0.01        # s: 20 rls_memory = 0.2 s still far above the design step
 _LEAD_STEPS_MAX = 10.0        # constant-acceleration extrapolation holds only for leads short against a period
 
 _HAT = HatParameters()
-_HAT_DOC = {"R_T": ("ohm", "motor terminal resistance"), "K_T": ("N.m/A", "motor torque constant"),
-            "K_B": ("rad/m", "ball-screw gear ratio"), "K_E": ("V.s/rad", "motor back-e.m.f. constant"),
-            "C_f": ("N.m.s/rad", "motor viscous friction coefficient"), "J_A": ("kg.m2", "actuator inertia"),
-            "M_P": ("kg", "platform mass"), "J_P": ("kg.m2", "platform pitch inertia"),
-            "R": ("m", "centroid to platform joint distance"), "a": ("m", "base point to base joint distance"),
-            "h": ("m", "platform centroid height above the base point")}
-HAT_PARAMETERS = tuple(parameter(f"{f.name}_hat", getattr(_HAT, f.name), _HAT_DOC[f.name][0],
-                                 f"the block's estimate of the {_HAT_DOC[f.name][1]}") for f in fields(HatParameters))
+HAT_PARAMETERS = parameters_of(HatParameters, suffix="_hat")
 
 
 def enable_parameters(block: str) -> tuple:
@@ -119,9 +112,9 @@ class BaseEstimatorSlave(ControllerSlave):
         parameter("pitch_own_frequency", True, "1", "pitch uses its own frequency estimate (else the heave one)",
                   type=BOOLEAN),
         parameter("antialias_order", 2, "1", "lag-corrected and broadband: order of the Butterworth anti-aliasing "
-                  "filter whose lag is compensated (0: none)", type=INTEGER, min=0, max=_ORDER_MAX),
+                  "filter whose lag is compensated (0: none)", type=INTEGER, min=0, max=MAX_ORDER),
         parameter("antialias_cutoff_hz", 200.0, "Hz", "lag-corrected and broadband: its cut-off (the Platform's rig "
-                  "sensors: 200 Hz)", min=_ANTIALIAS_CUTOFF_MIN),
+                  "sensors: 200 Hz)", min=ANTIALIAS_CUTOFF_MIN),
         parameter("phase_lag", 0.0, "rad", "lag-corrected: extra constant phase lag to compensate"),
         parameter("time_delay", 0.0, "s", "lag-corrected and broadband: extra pure delay to compensate (h under "
                   "Jacobi)", min=0.0),
@@ -132,7 +125,7 @@ class BaseEstimatorSlave(ControllerSlave):
                   "frequency", type=BOOLEAN),
         parameter("broadband_order", 6, "1", "broadband: order n of the Butterworth denominator D(s) of the "
                   "stabilised double integrator y* = (1 - R/D) y, R the three lowest terms of D", type=INTEGER,
-                  min=3, max=10),
+                  min=HP_ORDER_RANGE[0], max=HP_ORDER_RANGE[1]),
         parameter("broadband_corner", 1.3, "rad/s", "broadband: corner of D(s) in the heave channel (band error "
                   "~ (corner/omega)^(n-2), accelerometer noise in y* ~ corner^-1.5)", min=_CORNER_MIN),
         parameter("broadband_corner_pitch", 1.5, "rad/s", "broadband: corner of D(s) in the pitch channel",
@@ -205,9 +198,10 @@ class EquilibriumPointSlave(ControllerSlave):
                    "forces; mode 2 is the Active Force law of ref. [5] with the mass matrix and measured "
                    "acceleration.")
     PARAMETERS = enable_parameters("equilibrium point controller") + HAT_PARAMETERS + (
-        parameter("mode", 1, "1", "1 equilibrium point (eq. 10), 2 active force of ref. [5]", type=INTEGER, min=1,
-                  max=2),
-        parameter("filter_order", 2, "1", "order of the Butterworth low-pass L", type=INTEGER, min=1, max=8),
+        parameter("mode", 1, "1", "1 equilibrium point (eq. 10), 2 active force of ref. [5]", type=INTEGER,
+                  min=MODE_EQUILIBRIUM_POINT, max=MODE_ACTIVE_FORCE),
+        parameter("filter_order", 2, "1", "order of the Butterworth low-pass L", type=INTEGER,
+                  min=FILTER_ORDER_RANGE[0], max=FILTER_ORDER_RANGE[1]),
         parameter("cutoff_hz", 1.0, "Hz", "cut-off of the low-pass L", min=_CUTOFF_MIN),
     )
     INPUTS = _EQUILIBRIUM_INPUTS
@@ -232,7 +226,8 @@ class ControlSumSlave(ControllerSlave):
     PARAMETERS = enable_parameters("amplifier") + (
         parameter("V_max", 24.0, "V", "saturation of the commands"),
         parameter("dac", False, "1", "quantise the commands with a DAC over +/-V_max", type=BOOLEAN),
-        parameter("dac_bits", 12, "1", "DAC resolution", type=INTEGER, min=1, max=32),
+        parameter("dac_bits", 12, "1", "DAC resolution", type=INTEGER, min=DAC_BITS_RANGE[0],
+                  max=DAC_BITS_RANGE[1]),
     )
     INPUTS = _SUM_INPUTS
     OUTPUTS = with_inputs((output("V1", "V", "voltage command of actuator 1"),
@@ -262,11 +257,11 @@ class DriftCompensationSlave(ControllerSlave):
     PARAMETERS = enable_parameters("drift compensation") + HAT_PARAMETERS + (
         parameter("bandwidth_x", 2.0, "rad/s", "heave loop: the designed double pole at -bandwidth", min=0.0),
         parameter("bandwidth_theta", 2.0, "rad/s", "pitch loop: the designed double pole at -bandwidth", min=0.0),
-        parameter("lowpass_order", 2, "1", "order of the Butterworth low-pass L_E (0: none)", type=INTEGER, min=0,
-                  max=8),
+        parameter("lowpass_order", 2, "1", "order of the Butterworth low-pass L_E (0: none)", type=INTEGER,
+                  min=LOWPASS_ORDER_RANGE[0], max=LOWPASS_ORDER_RANGE[1]),
         parameter("lowpass_cutoff_hz", 10.0, "Hz", "cut-off of L_E", min=_CUTOFF_MIN),
         parameter("E0_mode", 0, "1", "E0: 0 captured at the first step, 1 captured at t_on, 2 given by E0_x, "
-                  "E0_theta", type=INTEGER, min=0, max=2),
+                  "E0_theta", type=INTEGER, min=E0_AT_START, max=E0_GIVEN),
         parameter("E0_x", 0.0, "m", "given E0 heave (E0_mode 2)"),
         parameter("E0_theta", 0.0, "rad", "given E0 pitch (E0_mode 2)"),
         parameter("use_base_estimate", True, "1", "Y* from the y_est, phi_est inputs (else the constant Y_m)",
@@ -313,14 +308,15 @@ class SystemIdentificationSlave(ControllerSlave):
                    "estimates; the paper's literal A (H F) form and recursive least squares as modes.")
     PARAMETERS = enable_parameters("identification") + HAT_PARAMETERS + (
         parameter("mode", 1, "1", "1 gated division on H(A F), 2 the paper's literal A (H F), 3 recursive least "
-                  "squares", type=INTEGER, min=1, max=3),
-        parameter("highpass_order", 2, "1", "order of the Butterworth high-pass H", type=INTEGER, min=1, max=8),
+                  "squares", type=INTEGER, min=SystemIdentification.MODES[0], max=SystemIdentification.MODES[-1]),
+        parameter("highpass_order", 2, "1", "order of the Butterworth high-pass H", type=INTEGER,
+                  min=ORDER_RANGES["highpass_order"][0], max=ORDER_RANGES["highpass_order"][1]),
         parameter("highpass_cutoff_hz", 0.5, "Hz", "cut-off of H", min=_CUTOFF_MIN),
-        parameter("bandlimit_order", 2, "1", "order of H's band-limiting low-pass (0: none)", type=INTEGER, min=0,
-                  max=8),
+        parameter("bandlimit_order", 2, "1", "order of H's band-limiting low-pass (0: none)", type=INTEGER,
+                  min=ORDER_RANGES["bandlimit_order"][0], max=ORDER_RANGES["bandlimit_order"][1]),
         parameter("bandlimit_cutoff_hz", 10.0, "Hz", "cut-off of H's band-limiting low-pass", min=_CUTOFF_MIN),
         parameter("estimate_order", 4, "1", "order of the Butterworth low-pass on the estimates", type=INTEGER,
-                  min=1, max=8),
+                  min=ORDER_RANGES["estimate_order"][0], max=ORDER_RANGES["estimate_order"][1]),
         parameter("estimate_cutoff_hz", 0.5, "Hz", "cut-off of the low-pass on the estimates", min=_CUTOFF_MIN),
         parameter("gate_x_ddot", 0.05, "m/s2", "least filtered heave acceleration for an update"),
         parameter("gate_force", 0.5, "N", "least filtered generalised force for an update"),

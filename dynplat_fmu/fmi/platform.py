@@ -12,33 +12,12 @@ from dataclasses import fields
 from ..core.parameters import PlatformParameters
 from ..core.platform import MAX_SUBSTEP_RANGE, N_SUBSTEPS_RANGE, PlatformModel
 from ..core.sensors import CHANNELS, COMBINATIONS, Instrumentation, SensorSettings
-from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter
+from .ports import BASE_MOTION, BOOLEAN, INTEGER, input_, output, parameter, parameters_of
 from .slave import DynplatSlave, changed_step
-
-_TABLE1 = PlatformParameters()
-_UNITS = {"C_f": ("N.m.s/rad", "viscous friction coefficient of a motor"),
-          "J_A": ("kg.m2", "rotor and screw inertia of an actuator"),
-          "J_P": ("kg.m2", "platform pitch inertia about its centroid"),
-          "K_B": ("rad/m", "ball-screw gear ratio (motor angle per metre of stroke)"),
-          "K_E": ("V.s/rad", "motor back-e.m.f. constant"),
-          "K_T": ("N.m/A", "motor torque constant"),
-          "M_P": ("kg", "platform mass"),
-          "R": ("m", "platform centroid to platform joint distance"),
-          "R_B": ("m", "ball-screw mean radius (informative: K_B alone enters the model)"),
-          "R_T": ("ohm", "motor terminal resistance"),
-          "a": ("m", "base reference point to base joint distance"),
-          "h": ("m", "height of the platform centroid above the base point at x = 0"),
-          "g": ("m/s2", "gravitational acceleration"),
-          "T_c": ("N.m", "Coulomb friction torque of a motor, smooth model T_c tanh(psi_dot/omega_c)"),
-          "omega_c": ("rad/s", "motor speed scale of the smooth Coulomb friction"),
-          "V_max": ("V", "amplifier saturation voltage"),
-          "stroke": ("m", "allowed stroke about the nominal actuator length; end stops beyond"),
-          "k_stop": ("N/m", "end-stop stiffness"),
-          "c_stop": ("N.s/m", "end-stop damping")}
 
 # Hz: an anti-aliasing filter of a 1.5 kHz rig sits at hundreds of Hz; the bound keeps the
 # noise-gain sum that each initialisation runs (filters.white_noise_gain) short: 7 000 samples at 1 Hz.
-_CUTOFF_MIN = 1.0
+ANTIALIAS_CUTOFF_MIN = 1.0
 
 _BASE_INPUTS = tuple(input_(*port) for port in BASE_MOTION)
 _MEASURED = {
@@ -90,8 +69,7 @@ class PlatformSlave(DynplatSlave):
                    "rigid-body dynamics, DC motors with back-e.m.f., friction and rotor inertia, end stops, "
                    "and the rig's instrumentation. No direct feedthrough.")
 
-    PARAMETERS = tuple(parameter(f.name, getattr(_TABLE1, f.name), *_UNITS[f.name])
-                       for f in fields(PlatformParameters)) + (
+    PARAMETERS = parameters_of(PlatformParameters) + (
         parameter("x0", 0.0, "m", "initial platform heave"),
         parameter("theta0", 0.0, "rad", "initial platform pitch"),
         parameter("x_dot0", 0.0, "m/s", "initial platform heave velocity"),
@@ -108,9 +86,9 @@ class PlatformSlave(DynplatSlave):
         parameter("noise_scale", 1.0, "1", "multiplies every sensor noise RMS (0 switches noise off)", min=0.0),
         parameter("antialias_cutoff_accel", SensorSettings.cutoff_accel, "Hz",
                   "cut-off of the 2nd-order Butterworth anti-aliasing filter on accelerations and forces",
-                  min=_CUTOFF_MIN),
+                  min=ANTIALIAS_CUTOFF_MIN),
         parameter("antialias_cutoff_current", SensorSettings.cutoff_current, "Hz",
-                  "cut-off of the anti-aliasing filter on currents", min=_CUTOFF_MIN),
+                  "cut-off of the anti-aliasing filter on currents", min=ANTIALIAS_CUTOFF_MIN),
         parameter("hysteresis_force", SensorSettings.hysteresis_force, "N", "width of the force-sensor hysteresis",
                   min=0.0),
         parameter("accel_offset_platform", SensorSettings.offset_accel_platform, "m/s2",

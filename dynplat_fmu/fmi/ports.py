@@ -6,7 +6,7 @@ dependencies) at build time, so the two cannot disagree.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 REAL, INTEGER, BOOLEAN, STRING = "Real", "Integer", "Boolean", "String"
 
@@ -56,6 +56,14 @@ class Port:
 
 def parameter(name, start, unit, description, type=REAL, min=None, max=None) -> Port:
     return Port(name, "parameter", description, unit if type == REAL else "1", start, type, min, max)
+
+
+def parameters_of(declared, suffix: str = "") -> tuple[Port, ...]:
+    """The Real parameter ports of a core dataclass whose fields are declared with
+    core.declare.quantity, in field order: name (plus `suffix`), default as start, and unit,
+    description and min/max from the field's declaration."""
+    return tuple(parameter(f"{f.name}{suffix}", f.default, f.metadata["unit"], f.metadata["description"],
+                           min=f.metadata["min"], max=f.metadata["max"]) for f in fields(declared))
 
 
 def input_(name, unit, description, start=0.0, type=REAL, min=None, max=None) -> Port:

@@ -121,25 +121,25 @@ def event_type(value) -> str:
 
 
 # --- building a System from the FMUs' port tables ----------------------------------------
-def connectors_from_ports(ports, inputs: Iterable[str] | None = None) -> list[Connector]:
-    """SSD connectors for an FMU's ports (`slave_class(model).ports()`).
+def connectors_from_ports(ports, inputs: Iterable[str] | None = None,
+                          parameters: Iterable[str] | None = None) -> list[Connector]:
+    """SSD connectors for an FMU's ports (`slave_class(model).ports()`), in port order.
 
-    Every parameter and output becomes a connector; inputs only those named in `inputs`
-    (None: all). Declare only the inputs you connect if fmpy's own SSP runner must run the
-    file: it wires an unconnected input connector to whatever the previous input was
-    connected to, or fails if it is the first (see `fmpy_runner_issues`). Only Real
-    connectors carry a unit (SSP 1.0's ssc:Integer/Boolean/String have none).
+    Every output becomes a connector; inputs and parameters only those named in `inputs`
+    and `parameters` (None: all). Declare only the inputs you connect if fmpy's own SSP
+    runner must run the file: it wires an unconnected input connector to whatever the
+    previous input was connected to, or fails if it is the first (see `fmpy_runner_issues`).
+    Only Real connectors carry a unit (SSP 1.0's ssc:Integer/Boolean/String have none).
     """
-    wanted = None if inputs is None else set(inputs)
-    names = {p.name for p in ports if p.causality == "input"}
-    if wanted is not None and wanted - names:
-        raise SspError(f"no input {sorted(wanted - names)[0]!r} among the ports")
-    out = []
-    for p in ports:
-        if p.causality == "input" and wanted is not None and p.name not in wanted:
-            continue
-        out.append(Connector(p.name, p.causality, p.type, p.unit if p.type == REAL else None))
-    return out
+    wanted = {}
+    for causality, names in (("input", inputs), ("parameter", parameters)):
+        if names is not None:
+            wanted[causality] = set(names)
+            unknown = wanted[causality] - {p.name for p in ports if p.causality == causality}
+            if unknown:
+                raise SspError(f"no {causality} {sorted(unknown)[0]!r} among the ports")
+    return [Connector(p.name, p.causality, p.type, p.unit if p.type == REAL else None)
+            for p in ports if p.causality not in wanted or p.name in wanted[p.causality]]
 
 
 def parameters_from_ports(ports, values: Mapping[str, object]) -> list[Parameter]:
@@ -155,6 +155,14 @@ def parameters_from_ports(ports, values: Mapping[str, object]) -> list[Parameter
             value = float(value)
         out.append(Parameter(name, value, port.type, port.unit if port.type == REAL else None))
     return out
+
+
+def component_from_ports(name: str, source: str, ports, values: Mapping[str, object]) -> Component:
+    """A component of the FMU at `source` with every input and output of its `ports` as a
+    connector and the parameters `values` (name -> value) bound, those also declared as
+    parameter connectors (libcosim wants them)."""
+    bound = parameters_from_ports(ports, values)
+    return Component(name, source, connectors_from_ports(ports, parameters=values), bound)
 
 
 # --- consistency --------------------------------------------------------------------------
