@@ -1,7 +1,7 @@
 """µs per communication step: the Platform's physics core alone, and every FMU through fmpy's
 FMU2Slave (set all Real inputs, doStep, get all Real outputs) and through the product
 master's call path (the same step as one dynplat_guard_step call with prebuilt ctypes
-arguments, execution.py).
+arguments, fmu/host.py's StepCalls as execution.py uses them).
 
 Usage: python benchmarks/fmu_step.py [--steps N]   (builds the FMUs into a temp folder)
 """
@@ -10,15 +10,14 @@ from __future__ import annotations
 import argparse
 import ctypes
 import math
-import struct
 import tempfile
 import time
 from pathlib import Path
 
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
 from dynplat_fmu.fmi.registry import FMU_CLASSES
+from dynplat_fmu.fmu import host
 from dynplat_fmu.fmu.package import build_all
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
@@ -54,9 +53,7 @@ def fmu(path: Path, steps: int, integers: dict | None = None):
     """µs per set-inputs / doStep / get-outputs cycle, all Real inputs and outputs."""
     md = read_model_description(str(path))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
-    slave.instantiate()
+    slave = host.open_instance(extract(str(path)), md, "bench")   # fmpy's console logger
     slave.setupExperiment(startTime=0.0)
     for name, value in (integers or {}).items():
         slave.setInteger([vrs[name]], [value])
@@ -81,15 +78,10 @@ def fmu(path: Path, steps: int, integers: dict | None = None):
     through_fmpy = per_step(run, steps)
 
     # The master's path: PyDLL view (GIL kept), prebuilt arguments, one fused call per step.
-    api = ctypes.PyDLL(None, handle=slave.dll._handle)
-    fused = api.dynplat_guard_step
-    n_in, n_out = len(in_vrs), len(out_vrs)
-    in_values, out_values = (ctypes.c_double * n_in)(), (ctypes.c_double * n_out)()
-    pack, out_view = struct.Struct(f"{n_in}d").pack_into, memoryview(out_values).cast("B").cast("d")
-    c_time, failed = ctypes.c_double(), ctypes.c_int()
-    arguments = (ctypes.c_void_p(slave.component), (ctypes.c_uint * n_in)(*in_vrs), ctypes.c_size_t(n_in), in_values,
-                 c_time, ctypes.c_double(H), ctypes.c_int(1), (ctypes.c_uint * n_out)(*out_vrs),
-                 ctypes.c_size_t(n_out), out_values, ctypes.byref(failed))
+    c_time = ctypes.c_double()
+    calls = host.StepCalls(slave, in_vrs, out_vrs, c_time, ctypes.c_double(H))
+    fused, arguments, pack, in_values = calls.fused_step, calls.fused_args, calls.in_pack, calls.in_values
+    n_in, out_view = calls.n_in, calls.out_view
 
     def run_master(n):
         k0 = state["k"]
@@ -98,13 +90,13 @@ def fmu(path: Path, steps: int, integers: dict | None = None):
                 pack(in_values, 0, *precomputed[k % steps])
             c_time.value = k * H
             if fused(*arguments) > 1:
-                raise RuntimeError(f"dynplat_guard_step failed in call {failed.value}")
-            out_view.tolist()
+                raise RuntimeError(f"dynplat_guard_step failed in call {calls.failed_call.value}")
+            if out_view is not None:
+                out_view.tolist()
         state["k"] = k0 + n
     through_master = per_step(run_master, steps)
-    slave.terminate()
-    slave.freeInstance()
-    return through_fmpy, through_master, n_in, n_out
+    host.close(slave)
+    return through_fmpy, through_master, len(in_vrs), len(out_vrs)
 
 
 def main():

@@ -6,7 +6,7 @@ from fmpy import extract, read_model_description
 
 from dynplat_fmu.fmi.registry import FMU_CLASSES
 from dynplat_fmu.fmu.package import build_all
-from dynplat_fmu.fmu.host_callbacks import restore_console_logger
+from dynplat_fmu.fmu.host import restore_console_logger
 from fmi_host import Host, LogRecorder
 
 

@@ -1,46 +1,22 @@
-"""A host for FMUs through fmpy's FMI 2.0 C API that records log messages per instance."""
+"""The tests' handle on one FMU instance (dynplat_fmu.fmu.host underneath) and its log messages."""
 from __future__ import annotations
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE
 
-from dynplat_fmu.fmu.host_callbacks import callback_functions
+from dynplat_fmu.fmu import host as fmu_host
+from dynplat_fmu.fmu.host import ERROR, FATAL, OK, WARNING, LogRecorder  # noqa: F401 - the tests' names
 
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
-
-
-class LogRecorder:
-    """One ctypes logger for all instances, told apart by componentEnvironment.
-
-    fmpy's C proxy (which printf-formats the message like a real host) keeps a
-    single global Python logger, so per-instance loggers are not possible.
-    """
-
-    def __init__(self):
-        self.records: list[tuple[int | None, str, int, str | None, str]] = []
-        self.callback = fmi2CallbackLoggerTYPE(self._log)
-
-    def _log(self, env, instance, status, category, message):
-        self.records.append(
-            (env, instance.decode(), status, category.decode() if category else None, message.decode())
-        )
+__all__ = ["ERROR", "FATAL", "OK", "WARNING", "Host", "LogRecorder", "start", "vr"]
 
 
 class Host:
-    """One fmpy instance with its own componentEnvironment; collects its messages."""
+    """One instance with its own componentEnvironment in `recorder`; collects its messages."""
 
-    _next_env = 1000
-
-    def __init__(self, probe, recorder, name="probe", logging_on=True):
+    def __init__(self, probe, recorder: LogRecorder, name="probe", logging_on=True):
         directory, md = probe[:2]
-        model_identifier = md.coSimulation.modelIdentifier
-        Host._next_env += 1
-        self.env = Host._next_env
         self.recorder = recorder
-        self.callbacks = callback_functions(recorder.callback, self.env)
-        self.library = directory / "binaries" / "linux64" / f"{model_identifier}.so"
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(directory), modelIdentifier=model_identifier, instanceName=name)
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+        self.env, self.callbacks = recorder.callbacks()
+        self.fmu = fmu_host.open_instance(directory, md, name, self.callbacks, logging_on=logging_on)
         self.freed = False
 
     @property
@@ -68,7 +44,7 @@ class Host:
 
     def free(self):
         if not self.freed:
-            self.fmu.fmi2FreeInstance(self.fmu.component)  # keeps the library loaded
+            fmu_host.free_instance(self.fmu)
             self.freed = True
 
 

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from dynplat_fmu import compliance
-from dynplat_fmu.fmu.guard import FMI2_HEADERS, find_c_compiler
 from dynplat_fmu.compliance import CheckResult, find_checker, main, validate_paths, write_junit
+from dynplat_fmu.compliance import dependencies, fmutool, variable_step   # check modules, for their tolerances
+from dynplat_fmu.fmu.guard import FMI2_HEADERS, find_c_compiler
 
 pytestmark = pytest.mark.skipif(find_c_compiler() is None, reason="no C compiler to build the FMUs")
 
@@ -188,8 +188,8 @@ def test_main_json_and_exit_codes(built_fmus, tmp_path, capsys):
 
 
 def test_fmutool_missing_is_a_pass_with_a_note(built_fmus, monkeypatch):
-    monkeypatch.setattr(compliance, "_fmutool_command", lambda: None)
-    assert compliance._fmutool(built_fmus["ControlSum"]) == (True, "fmutool not installed")
+    monkeypatch.setattr(fmutool, "fmutool_command", lambda: None)
+    assert fmutool.fmutool(built_fmus["ControlSum"]) == ([], "fmutool not installed")
 
 
 @pytest.mark.skipif(shutil.which("fmutool") is None and not (Path(__import__("sys").executable).parent / "fmutool").is_file(),
@@ -200,15 +200,15 @@ def test_fmutool_flags_a_broken_fmu(built_fmus, tmp_path):
         return text[:a] + text[a:b].replace('causality="input"', 'causality="input" initial="calculated"') + text[b:]
 
     broken = _rewrite(built_fmus["ControlSum"], tmp_path / "ControlSum.fmu", bad_causality)
-    passed, detail = compliance._fmutool(broken)
-    assert not passed, detail
+    problems, detail = fmutool.fmutool(broken)
+    assert problems, detail
 
 
 def test_variable_step_compares_real_numbers(built_fmus, monkeypatch):
     """With tolerances far below the measured differences the check fails: it is not vacuous
     (in this process, where the patched tolerances apply)."""
-    monkeypatch.setattr(compliance, "PHYSICS_POSITION_ATOL", 1e-12)
-    monkeypatch.setattr(compliance, "BLOCK_RTOL", 1e-7)
+    monkeypatch.setattr(variable_step, "PHYSICS_POSITION_ATOL", 1e-12)
+    monkeypatch.setattr(variable_step, "BLOCK_RTOL", 1e-7)
     results = validate_paths([built_fmus["Platform"], built_fmus["Feedforward"]], isolate=False,
                              checks={"variable step"})
     for target in ("Platform.fmu", "Feedforward.fmu"):
@@ -365,7 +365,7 @@ def test_a_source_updating_at_10_hz_is_alive(vendor_10hz, monkeypatch):
     r = _by(validate_paths([vendor_10hz], checks={"dependencies"}), "Vessel.fmu", "dependencies")
     assert r.passed and "no Real inputs; outputs move on their own (first change after 0.1 s)" in r.detail, r.detail
     # Watched for 14 ms only (the old 20 steps), the same FMU looks dead.
-    monkeypatch.setattr(compliance, "ALIVE_TIME", 0.014)
+    monkeypatch.setattr(dependencies, "ALIVE_TIME", 0.014)
     r = _by(validate_paths([vendor_10hz], checks={"dependencies"}, isolate=False), "Vessel.fmu", "dependencies")
     assert not r.passed and "dead FMU?" in r.detail
 

@@ -208,7 +208,7 @@ def test_impossible_parameter_fails_initialisation(host):
 
 
 def test_error_logged_in_constructor_fails_instantiate(probe, recorder):
-    with pytest.raises(Exception, match="Failed to instantiate"):
+    with pytest.raises(Exception, match="fmi2Instantiate returned NULL"):
         Host(probe, recorder, name="bad_constructor")
     assert any(
         status == ERROR and "bad_constructor is not allowed" in message

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from dynplat_fmu.fmu.host_callbacks import callback_functions
+from dynplat_fmu.fmu.host import callback_functions
 from fmi_host import ERROR, OK
 
 MODEL = "ControlSum"  # the smallest FMU; the guard is the same library for all nine

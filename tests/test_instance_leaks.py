@@ -21,7 +21,7 @@ CHILD = textwrap.dedent('''
     import gc, json, os, sys, tracemalloc
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE
-    from dynplat_fmu.fmu.host_callbacks import callback_functions
+    from dynplat_fmu.fmu.host import callback_functions
 
     fmu, cycles = sys.argv[1], int(sys.argv[2])
     md = read_model_description(fmu)

@@ -7,7 +7,8 @@ every step, *manipulators* (manipulators.py) change variables at given times.
 Signals flow through one flat list, `values`: every instance writes its connected and
 recorded Real outputs into a contiguous slice of it after each doStep, and builds its
 inputs from it (with the connection's unit conversion and linear transformation). The FMI
-calls go straight to the FMU's C functions with preallocated ctypes arrays.
+calls go straight to the FMU's C functions with preallocated ctypes arrays (fmu/host.py's
+StepCalls).
 
 Units (SSP 1.0): a parameter value is converted from its SSV unit to the FMU variable's unit,
 and a connection from the start connector's unit to the end connector's before its linear
@@ -31,7 +32,6 @@ import hashlib
 import operator
 import os
 import shutil
-import struct
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -41,11 +41,9 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackLoggerTYPE, fmi2True
 
+from ..fmu import host
 from ..fmu.model_description import VENDOR_TOOL
-from ..fmu.host_callbacks import callback_functions, restore_console_logger
 from ..ssp.model import BASE_UNITS, BOOLEAN, INTEGER, REAL, STRING, System, Unit, conversion
-
-_STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
 
 _extracted: dict[str, str] = {}    # sha256 of an FMU file -> its folder, for this process
@@ -144,7 +142,7 @@ class _Messages:
         self.last: dict[str, str] = {}
         self.echo = echo
         self.callback = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks = callback_functions(self.callback)
+        self.callbacks = host.callback_functions(self.callback)
 
     def _log(self, env, instance, status, category, message):
         name, text = instance.decode(), message.decode(errors="replace")
@@ -154,7 +152,7 @@ class _Messages:
             self.echo_message(name, status, text)
 
     def echo_message(self, name, status, text):
-        print(f"[{_STATUS[status] if status < len(_STATUS) else status}] {name}: {text}")
+        print(f"[{host.STATUS[status] if status < len(host.STATUS) else status}] {name}: {text}")
 
     def take(self, name: str) -> str:
         return self.last.pop(name, "")
@@ -183,40 +181,13 @@ class Instance:
     def prepare(self, c_time, c_step):
         """The per-step call arguments; c_time and c_step are the execution's doubles that
         advance() sets before each fused step."""
-        n_in, n_out = len(self.inputs), len(self.outputs)
-        self.in_vr = (ctypes.c_uint * n_in)(*[vr for vr, _, _, _ in self.inputs])
         self.in_map = [(slot, factor, offset) for _, slot, factor, offset in self.inputs]
-        self.in_values = (ctypes.c_double * n_in)()
         # With every transformation the identity (the usual case) the inputs are one gather.
         self.in_identity = all(factor == 1.0 and offset == 0.0 for _, factor, offset in self.in_map)
         slots = [slot for slot, _, _ in self.in_map]
-        self.in_gather = operator.itemgetter(*slots) if n_in > 1 else (lambda values: (values[slots[0]],))
-        self.out_vr = (ctypes.c_uint * n_out)(*[self.variables[n].valueReference for n in self.outputs])
-        self.out_values = (ctypes.c_double * n_out)()
-        # Copying into the input buffer with struct and out of the output buffer through a plain
-        # double view is one C loop each, several times faster than element by element
-        # through the ctypes arrays.
-        self.in_pack = struct.Struct(f"{n_in}d").pack_into
-        self.out_view = memoryview(self.out_values).cast("B").cast("d") if n_out else None
-        self.n_in, self.n_out = n_in, n_out
-        dll, self.component = self.fmu.dll, self.fmu.component
-        # The per-step calls go to the same C functions as fmpy's, through a PyDLL view of the
-        # library: the calling thread keeps the GIL (a pythonfmu FMU would take it straight back
-        # to run its Python, about 0.3 µs a call), and every argument is a prebuilt ctypes
-        # object, so no argtypes conversion runs. doStep keeps argtypes for its two doubles.
-        api = ctypes.PyDLL(None, handle=dll._handle)
-        self.set_real, self.get_real, self.do_step = api.fmi2SetReal, api.fmi2GetReal, api.fmi2DoStep
-        self.do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-        self.do_step.restype = self.set_real.restype = self.get_real.restype = ctypes.c_int
-        self.c_component = ctypes.c_void_p(self.component)
-        self.c_n_in, self.c_n_out = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
-        # This product's FMUs (their guard library, fmi2_guard.c) take the three calls of a
-        # step as one, saving two ctypes calls per FMU and step; other FMUs get the three.
-        self.fused_step = getattr(api, "dynplat_guard_step", None)
-        self.failed_call = ctypes.c_int()
-        self.failed_call_ref = ctypes.byref(self.failed_call)
-        self.fused_args = (self.c_component, self.in_vr, self.c_n_in, self.in_values, c_time, c_step,
-                           ctypes.c_int(fmi2True), self.out_vr, self.c_n_out, self.out_values, self.failed_call_ref)
+        self.in_gather = operator.itemgetter(*slots) if len(slots) > 1 else (lambda values: (values[slots[0]],))
+        self.calls = host.StepCalls(self.fmu, [vr for vr, _, _, _ in self.inputs],
+                                    [self.variables[n].valueReference for n in self.outputs], c_time, c_step)
 
 
 class Execution:
@@ -266,8 +237,7 @@ class Execution:
         if md.coSimulation is None:
             raise UserInputError(f"{what} is not a co-simulation FMU")
         try:
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier,
-                            instanceName=component.name)
+            fmu = host.load(directory, md, component.name)
         except Exception as e:  # noqa: BLE001 - fmpy raises a bare Exception for a missing or bad library
             raise UserInputError(f"{what}: {' '.join(str(e).split())}") from None
         inputs = {v.name for v in md.modelVariables if v.causality == "input"}
@@ -413,7 +383,7 @@ class Execution:
     # -- run --------------------------------------------------------------------------------
     def check(self, inst: Instance, status: int, what: str, variable: str | None = None):
         if status > 1:
-            raise SimulationError(inst.name, self.time, f"{what} returned {_STATUS[status]}",
+            raise SimulationError(inst.name, self.time, f"{what} returned {host.STATUS[status]}",
                                   self.messages.take(inst.name), variable)
 
     def initialize(self, order: list[str]):
@@ -427,8 +397,8 @@ class Execution:
         t0, stop = self.system.start_time, self.system.stop_time
         for inst in self.instances.values():
             try:
-                inst.fmu.instantiate(callbacks=self.messages.callbacks)
-            except Exception:
+                host.instantiate(inst.fmu, self.messages.callbacks)
+            except host.InstantiationError:
                 raise SimulationError(inst.name, t0, "fmi2Instantiate failed", self.messages.take(inst.name)) from None
             inst.prepare(self._c_time, self._c_step)
             inst.fmu.fmi2SetupExperiment(inst.fmu.component, 0, 0.0, t0, fmi2True, stop)
@@ -436,12 +406,13 @@ class Execution:
         for qualified, value in self.start_values.items():
             self.set_value(qualified, value)
         for inst in self.instances.values():
-            self.check(inst, inst.fmu.dll.fmi2EnterInitializationMode(inst.component), "fmi2EnterInitializationMode")
+            status = inst.fmu.dll.fmi2EnterInitializationMode(inst.fmu.component)
+            self.check(inst, status, "fmi2EnterInitializationMode")
         # Inputs start from the connected outputs as far as they are known, in stepping order.
         for name in order:
             inst = self.instances[name]
             self.push_inputs(inst, self.values)
-            self.check(inst, inst.fmu.dll.fmi2ExitInitializationMode(inst.component), "fmi2ExitInitializationMode")
+            self.check(inst, inst.fmu.dll.fmi2ExitInitializationMode(inst.fmu.component), "fmi2ExitInitializationMode")
             self.pull_outputs(inst)
         self.time, self.step_index = t0, 0
 
@@ -451,58 +422,62 @@ class Execution:
         if type_ == STRING:
             return None
         name = {REAL: "fmi2GetReal", INTEGER: "fmi2GetInteger", BOOLEAN: "fmi2GetBoolean"}[type_]
-        getter = getattr(ctypes.PyDLL(None, handle=inst.fmu.dll._handle), name)
-        getter.restype = ctypes.c_int
         buffer = (ctypes.c_double if type_ == REAL else ctypes.c_int) * len(vrs)
-        return (getter, name, inst.c_component, (ctypes.c_uint * len(vrs))(*vrs), ctypes.c_size_t(len(vrs)), buffer())
+        return (host.fast_function(inst.fmu, name), name, inst.calls.component, (ctypes.c_uint * len(vrs))(*vrs),
+                ctypes.c_size_t(len(vrs)), buffer())
 
     def advance(self, inst: Instance, values: list, t: float, h: float):
         """Inputs from `values` (the signal store, or a copy of it), doStep(t, h), outputs
         into the signal store: push_inputs, do_step and pull_outputs in one FMU call when
         the FMU offers it."""
-        if inst.fused_step is None:
+        calls = inst.calls
+        if calls.fused_step is None:
             self.push_inputs(inst, values)
             self.do_step(inst, t, h)
             self.pull_outputs(inst)
             return
-        if inst.n_in:
+        if calls.n_in:
             if inst.in_identity:
-                inst.in_pack(inst.in_values, 0, *inst.in_gather(values))
+                calls.in_pack(calls.in_values, 0, *inst.in_gather(values))
             else:
                 self._fill_inputs(inst, values)
         self._c_time.value, self._c_step.value = t, h
-        status = inst.fused_step(*inst.fused_args)
+        status = calls.fused_step(*calls.fused_args)
         if status > 1:
-            what = ("fmi2SetReal", f"fmi2DoStep({t:.6g}, {h:.6g})", "fmi2GetReal")[inst.failed_call.value]
+            what = ("fmi2SetReal", f"fmi2DoStep({t:.6g}, {h:.6g})", "fmi2GetReal")[calls.failed_call.value]
             self.check(inst, status, what)
-        if inst.n_out:
-            self.values[inst.slot:inst.slot + inst.n_out] = inst.out_view.tolist()
+        if calls.n_out:
+            self.values[inst.slot:inst.slot + calls.n_out] = calls.out_view.tolist()
 
     def _fill_inputs(self, inst: Instance, values: list):
-        buffer = inst.in_values
+        calls = inst.calls
         if inst.in_identity:
-            inst.in_pack(buffer, 0, *inst.in_gather(values))
+            calls.in_pack(calls.in_values, 0, *inst.in_gather(values))
         else:
+            buffer = calls.in_values
             for j, (slot, factor, offset) in enumerate(inst.in_map):
                 buffer[j] = values[slot] * factor + offset
 
     def push_inputs(self, inst: Instance, values: list):
         """Set the instance's inputs from `values` (the signal store, or a copy of it)."""
-        if inst.n_in:
+        calls = inst.calls
+        if calls.n_in:
             self._fill_inputs(inst, values)
-            status = inst.set_real(inst.c_component, inst.in_vr, inst.c_n_in, inst.in_values)
+            status = calls.set_real(calls.component, calls.in_vr, calls.c_n_in, calls.in_values)
             if status > 1:
                 self.check(inst, status, "fmi2SetReal")
 
     def pull_outputs(self, inst: Instance):
-        if inst.n_out:
-            status = inst.get_real(inst.c_component, inst.out_vr, inst.c_n_out, inst.out_values)
+        calls = inst.calls
+        if calls.n_out:
+            status = calls.get_real(calls.component, calls.out_vr, calls.c_n_out, calls.out_values)
             if status > 1:
                 self.check(inst, status, "fmi2GetReal")
-            self.values[inst.slot:inst.slot + inst.n_out] = inst.out_view.tolist()
+            self.values[inst.slot:inst.slot + calls.n_out] = calls.out_view.tolist()
 
     def do_step(self, inst: Instance, t: float, h: float):
-        status = inst.do_step(inst.c_component, t, h, fmi2True)
+        calls = inst.calls
+        status = calls.do_step(calls.component, t, h, fmi2True)
         if status > 1:
             self.check(inst, status, f"fmi2DoStep({t:.6g}, {h:.6g})")
 
@@ -538,14 +513,5 @@ class Execution:
         """Terminate and free every instance and unload its library (also those never
         instantiated); safe to call twice."""
         for inst in self.instances.values():
-            if inst.fmu.component is not None:
-                try:
-                    inst.fmu.terminate()
-                except Exception:
-                    pass  # an FMU that failed may refuse to terminate; free it anyway
-                inst.fmu.fmi2FreeInstance(inst.fmu.component)
-                inst.fmu.component = None
-            if inst.fmu.dll is not None:
-                inst.fmu.freeLibrary()
-                inst.fmu.dll = None
-        restore_console_logger()  # this master's logger goes away with it
+            host.close(inst.fmu)
+        host.restore_console_logger()  # this master's logger goes away with it
