@@ -7,6 +7,8 @@ from fmpy import extract, read_model_description
 from dynplat_fmu.fmi.registry import FMU_CLASSES
 from dynplat_fmu.fmu.package import build_all
 from dynplat_fmu.fmu.host_callbacks import restore_console_logger
+from dynplat_fmu.scenarios import scenarios
+from dynplat_fmu.ssp.writer import pack_ssp
 from fmi_host import Host, LogRecorder
 
 
@@ -22,6 +24,21 @@ def recorder():
 def built_fmus(tmp_path_factory):
     """Every product FMU, freshly built from this checkout: {model name: path}."""
     return {path.stem: path for path in build_all(tmp_path_factory.mktemp("fmus"))}
+
+
+@pytest.fixture(scope="session")
+def scenario_archive(built_fmus, tmp_path_factory):
+    """scenario_archive(name) is the product's scenario `name` packed as an SSP archive with this
+    session's FMUs, packed once per session and shared: read it, never change it."""
+    folder = tmp_path_factory.mktemp("scenario_archives")
+    packed = {}
+
+    def archive(name):
+        if name not in packed:
+            packed[name] = pack_ssp(scenarios()[name], built_fmus["Platform"].parent, folder / f"{name}.ssp")
+        return packed[name]
+
+    return archive
 
 
 @pytest.fixture(scope="module")

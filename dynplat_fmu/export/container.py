@@ -9,7 +9,7 @@ component a container output.
 Differences from the product's master in Jacobi mode, measured on fig10: the container
 does not propagate initial values, so over the first step every input is 0 (the Platform
 misses the base's initial velocity: a constant offset of y_dot(0) h = 4e-5 m and
-(a/R) phi_dot(0) h = 1.7e-4 rad); otherwise the two agree (tests/test_container.py).
+(a/R) phi_dot(0) h = 1.7e-4 rad); otherwise the two agree (tests/interop/test_container.py).
 
 fmpy 0.3.32 writes the connections' type as "Real" where its runtime expects "Float64";
 `_fix_connection_types` rewrites the written container.json (the variables already use

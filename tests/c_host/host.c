@@ -1,5 +1,5 @@
 /* A minimal FMI 2.0 co-simulation host in plain C: the proof that the product's FMUs run
- * in a process that is not Python (tests/test_c_host.py and tests/test_importers.py compile
+ * in a process that is not Python (tests/interop/test_c_host.py and tests/interop/test_importers.py compile
  * and run it, benchmarks/host_exits.py counts its exits).
  *
  * It takes the types from the standard FMI 2.0 headers (fmi2FunctionTypes.h and

@@ -40,22 +40,19 @@ from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.drift import (E0_AT_T_ON, E0_GIVEN, DriftCompensation, DriftGains,
                                     design_gains)
 from dynplat_fmu.core.feedforward import Feedforward
-from dynplat_fmu.core.kinematics import interior_angles
 from dynplat_fmu.core.parameters import PlatformParameters
-from dynplat_fmu.core.platform import PlatformModel
 
-H = 1.0 / 1500.0
-P = PlatformParameters()
-ALPHA0 = interior_angles(0.0, 0.0, 0.0, 0.0, P.R, P.a, P.h)[0]
-V_STATIC = P.M_P * P.g / (2.0 * math.sin(ALPHA0)) * P.R_T / (P.K_B * P.K_T)
-STILL = (0.0,) * 6
+from plant import H, P, closed_loop, n_z_at_rest, static_voltage
+
+N_Z = n_z_at_rest(P)     # sin of the rest interior angle alpha0
+V_STATIC = static_voltage(P)
 L_E_CUTOFF = 10.0   # Hz, the documented default of L_E (2nd-order Butterworth)
 
 
 def damping_rate(axis):
     """a (1/s) of the design model, from Table 1 and the rest geometry."""
     m_A = P.J_A * P.K_B ** 2
-    heave = 2.0 * math.sin(ALPHA0) ** 2                 # (A A^T)_xx
+    heave = 2.0 * N_Z ** 2                 # (A A^T)_xx
     if axis == "x":
         return P.c_v * heave / (P.M_P + m_A * heave)
     pitch = P.R ** 2 * heave                              # (A A^T)_theta theta
@@ -89,13 +86,9 @@ def linear_response(a, G_P, G_I, x0, t):
 def run(drift, duration, x0=0.0, theta0=0.0, static=V_STATIC, base_motion=None, feedforward=None,
         y_star="true", params=P):
     """Close the loop with ideal sensors: E = X - Y from the plant state and the base."""
-    plant = PlatformModel(params=params, x0=x0, theta0=theta0)
-    V1 = V2 = static
     rows = []
-    for k in range(int(round(duration / H))):
-        t = k * H
-        base = base_motion.evaluate(t) if base_motion else STILL
-        s = plant.signals(V1, V2, base)
+
+    def control(t, s, base):
         y_est, phi_est = (base[0], base[3]) if y_star == "true" else (0.0, 0.0)
         C1, C2, x_est, theta_est, alarm = drift.step(t, s.x - base[0], s.theta - base[3], y_est,
                                                      phi_est, s.alpha1, s.alpha2)
@@ -103,9 +96,11 @@ def run(drift, duration, x0=0.0, theta0=0.0, static=V_STATIC, base_motion=None, 
         if feedforward is not None:
             ffw = feedforward.step(t, *base, s.alpha1, s.alpha2)
             V1, V2 = V1 + ffw[0], V2 + ffw[1]
-        V1, V2 = plant.saturate(V1), plant.saturate(V2)
         rows.append((t, s.x, s.theta, C1, C2, x_est, theta_est, alarm))
-        plant.step(H, V1, V2, base)
+        return V1, V2
+
+    closed_loop(control, duration, params=params, base=base_motion.evaluate if base_motion else None,
+                v0=static, x0=x0, theta0=theta0)
     return np.array(rows, dtype=float)
 
 
@@ -170,8 +165,8 @@ def test_anti_windup_bounds_the_integral():
     # The integral stops at the limit; the proportional term must supply the rest of
     # 0.05 V_s: (R_T/K_T)(A^-1 M)_heave G_P_x x* = 0.05 V_s - limit at the rest pose, where
     # (A^-1 M)_heave,i = M_P / (2 sin alpha0) (the m_A A^T term adds m_A sin alpha0).
-    volts_per_metre = (P.R_T / P.K_T) * (P.M_P / (2.0 * math.sin(ALPHA0))
-                                        + P.J_A * P.K_B ** 2 * math.sin(ALPHA0)) * drift.gains.G_P_x
+    volts_per_metre = (P.R_T / P.K_T) * (P.M_P / (2.0 * N_Z)
+                                        + P.J_A * P.K_B ** 2 * N_Z) * drift.gains.G_P_x
     expected = -(0.05 * V_STATIC - limit) / volts_per_metre
     assert out[-1, 1] == pytest.approx(expected, rel=0.02)
     assert out[-1, 3] == pytest.approx(0.05 * V_STATIC, rel=5e-3)

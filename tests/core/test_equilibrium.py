@@ -37,37 +37,27 @@ from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.equilibrium import EquilibriumPoint, steady_heave_drift
 from dynplat_fmu.core.filters import CutoffLoweredWarning
 from dynplat_fmu.core.kinematics import jacobian
-from dynplat_fmu.core.parameters import PlatformParameters
-from dynplat_fmu.core.platform import PlatformModel
 from dynplat_fmu.core.sensors import MODE_IDEAL, MODE_RIG, Instrumentation, SensorSettings
 
-H = 1.0 / 1500.0
-REST = (0.0,) * 6
+from plant import H, P, closed_loop, damping, n_z_at_rest, sink_speed
+
 PAYLOAD = 2.0  # kg, centred
-P = PlatformParameters()
-N_Z = P.h / math.hypot(P.h, P.a - P.R)
-C_V = P.K_B ** 2 * (P.K_T * P.K_E / P.R_T + P.C_f)
-V_SINK = P.M_P * P.g / (2 * N_Z ** 2 * C_V)          # m/s
+N_Z, C_V = n_z_at_rest(P), damping(P)
+V_SINK = sink_speed(P)                               # m/s
 LAG = math.sqrt(2.0) / (2 * math.pi * 1.0)           # s, default 2nd order 1 Hz
 
 
-def closed_loop(block, duration, payload_at=None, accel_offset=0.0):
+def heave_in_loop(block, duration, payload_at=None, accel_offset=0.0):
     """Heave x(t) (m) of the plant driven by the block's C_E (None: V = 0); the block sees the
     heave acceleration accel_offset (m/s^2) high, as from a biased accelerometer."""
-    plant = PlatformModel(params=P)
-    n = int(round(duration / H))
-    x = np.empty(n)
-    V1 = V2 = 0.0
-    for k in range(n):
-        t = k * H
-        m_L = PAYLOAD if payload_at is not None and t >= payload_at else 0.0
-        if block is not None:
-            s = plant.signals(V1, V2, REST, m_L=m_L)
-            C1, C2 = block.step(t, s.F1, s.F2, s.x_ddot + accel_offset, s.theta_ddot, s.alpha1, s.alpha2)
-            V1, V2 = plant.saturate(C1), plant.saturate(C2)
-        plant.step(H, V1, V2, REST, m_L=m_L)
-        x[k] = plant.state[0]
-    return H * np.arange(1, n + 1), x
+    def control(t, s, b):
+        if block is None:
+            return 0.0, 0.0
+        return block.step(t, s.F1, s.F2, s.x_ddot + accel_offset, s.theta_ddot, s.alpha1, s.alpha2)
+
+    payload = None if payload_at is None else (lambda t: PAYLOAD if t >= payload_at else 0.0)
+    x = closed_loop(control, duration, payload=payload)[:, 0]
+    return H * np.arange(1, len(x) + 1), x
 
 
 def rate(t, x, t0, t1):
@@ -81,19 +71,19 @@ def at(t, x, time):
 
 
 def test_open_loop_sinks_at_the_damping_rate():
-    t, x = closed_loop(None, 0.5)
+    t, x = heave_in_loop(None, 0.5)
     assert rate(t, x, 0.1, 0.5) == pytest.approx(-V_SINK, rel=0.01)
     assert 11e-3 < V_SINK < 13e-3
 
 
 @pytest.mark.parametrize("mode", [1, 2])
 def test_gravity_sink_is_removed_and_a_payload_step_absorbed(mode):
-    t, x = closed_loop(EquilibriumPoint(mode=mode), 7.0, payload_at=3.0)
+    t, x = heave_in_loop(EquilibriumPoint(mode=mode), 7.0, payload_at=3.0)
     assert abs(rate(t, x, 1.5, 3.0)) < 1e-3          # the brief's bound, 1 mm/s
     assert abs(rate(t, x, 1.5, 3.0)) < 1e-3 * V_SINK  # and in fact ~0
     assert at(t, x, 3.0) == pytest.approx(-V_SINK * LAG, rel=0.03)
     # the payload step: sinks while the filter catches up, then holds again
-    v_payload = PAYLOAD * P.g / (2 * N_Z ** 2 * C_V)
+    v_payload = sink_speed(P, PAYLOAD)
     assert at(t, x, 7.0) - at(t, x, 3.0) == pytest.approx(-v_payload * LAG, rel=0.05)
     assert abs(rate(t, x, 4.5, 7.0)) < 1e-3
     assert abs(rate(t, x, 4.5, 7.0)) < 1e-3 * V_SINK
@@ -103,7 +93,7 @@ def test_gravity_sink_is_removed_and_a_payload_step_absorbed(mode):
 def test_a_force_gain_error_leaves_the_predicted_drift(factor):
     hats = HatParameters().scaled(factor)
     gain = (P.K_B * P.K_T / P.R_T) * (hats.R_T / (hats.K_T * hats.K_B))  # = 1/factor
-    t, x = closed_loop(EquilibriumPoint(hats=hats), 4.0)
+    t, x = heave_in_loop(EquilibriumPoint(hats=hats), 4.0)
     assert rate(t, x, 1.5, 4.0) == pytest.approx((gain - 1.0) * V_SINK, rel=0.03)
     assert abs(rate(t, x, 1.5, 4.0)) < 1e-3  # 5 % hats still meet the 1 mm/s of fig10
 
@@ -113,8 +103,8 @@ def test_a_force_gain_error_leaves_the_predicted_drift(factor):
 def test_active_force_drift_is_set_by_the_force_gain_not_the_mass_estimate(gain_factor, mass_factor):
     gain_hats = HatParameters().scaled(gain_factor, ["R_T", "K_T", "K_B"])
     both = HatParameters().scaled(gain_factor, ["R_T", "K_T", "K_B"]).scaled(mass_factor, ["M_P", "J_P"])
-    t1, x1 = closed_loop(EquilibriumPoint(hats=gain_hats, mode=1), 4.0)
-    t2, x2 = closed_loop(EquilibriumPoint(hats=both, mode=2), 4.0)
+    t1, x1 = heave_in_loop(EquilibriumPoint(hats=gain_hats, mode=1), 4.0)
+    t2, x2 = heave_in_loop(EquilibriumPoint(hats=both, mode=2), 4.0)
     drift1, drift2 = rate(t1, x1, 1.5, 4.0), rate(t2, x2, 1.5, 4.0)
     expected = (1.0 / gain_factor - 1.0) * V_SINK
     assert drift1 == pytest.approx(expected, rel=0.03, abs=1e-6)
@@ -128,8 +118,8 @@ def test_an_accelerometer_offset_drifts_the_active_force_law_and_not_mode_1(offs
     # Per actuator, quasi-static: F = M g/(2 n_z) = g (F - M_hat b/(2 n_z)) - c_v n_z x_dot.
     expected1 = (gain - 1.0) * P.M_P * P.g / (2 * N_Z ** 2 * C_V)
     expected2 = ((gain - 1.0) * P.M_P * P.g - gain * hats.M_P * offset) / (2 * N_Z ** 2 * C_V)
-    t1, x1 = closed_loop(EquilibriumPoint(hats=hats, mode=1), 4.0, accel_offset=offset)
-    t2, x2 = closed_loop(EquilibriumPoint(hats=hats, mode=2), 4.0, accel_offset=offset)
+    t1, x1 = heave_in_loop(EquilibriumPoint(hats=hats, mode=1), 4.0, accel_offset=offset)
+    t2, x2 = heave_in_loop(EquilibriumPoint(hats=hats, mode=2), 4.0, accel_offset=offset)
     assert rate(t1, x1, 1.5, 4.0) == pytest.approx(expected1, rel=0.02)
     assert rate(t2, x2, 1.5, 4.0) == pytest.approx(expected2, rel=0.02)
     # An upward offset adds to the sink, a downward one takes from it.

@@ -32,7 +32,8 @@ from dynplat_fmu.core.kinematics import lengths
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
 
-H = 1.0 / 1500.0
+from plant import H, closed_loop, static_voltage
+
 W = 6.0                     # rad/s
 Y_AMP = 0.010               # m
 PHI_AMP = math.radians(2.0)  # rad
@@ -44,25 +45,16 @@ def base_motion(t):
             PHI_AMP * s, W * PHI_AMP * c, -W * W * PHI_AMP * s)
 
 
-def static_voltage(p: PlatformParameters) -> float:
-    """Voltage per actuator whose stall force holds the platform's weight at X = Y = 0."""
-    n_z = p.h / math.hypot(p.h, p.a - p.R)
-    return p.M_P * p.g / (2.0 * n_z) * p.R_T / (p.K_B * p.K_T)
-
-
 def run_plant(feedforward, duration=10.0):
     """Platform from rest at X = 0 under the base motion; V = static + C_FFW (or static)."""
-    p = PlatformParameters()
-    plant = PlatformModel(params=p)
-    V_static = static_voltage(p)
-    n = int(round(duration / H))
-    x, theta = np.empty(n), np.empty(n)
-    for k in range(n):
-        t = k * H
-        base = base_motion(t)
-        C1, C2 = feedforward.step(t, *base)[:2] if feedforward else (0.0, 0.0)
-        plant.step(H, plant.saturate(V_static + C1), plant.saturate(V_static + C2), base)
-        x[k], theta[k] = plant.state[0], plant.state[1]
+    V_static = static_voltage()
+
+    def control(t, s, b):
+        C1, C2 = feedforward.step(t, *b)[:2] if feedforward else (0.0, 0.0)
+        return V_static + C1, V_static + C2
+
+    states = closed_loop(control, duration, base=base_motion)
+    x, theta = states[:, 0], states[:, 1]
     settled = slice(int(round(0.5 / H)), None)
     return np.ptp(x[settled]) / (2 * Y_AMP), np.ptp(theta[settled]) / (2 * PHI_AMP)
 

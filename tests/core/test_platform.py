@@ -11,6 +11,8 @@ from dynplat_fmu.core.kinematics import interior_angles, jacobian
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
 
+from plant import damping, n_z_at_rest, sink_speed, static_voltage
+
 P = PlatformParameters()
 REST = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -23,16 +25,6 @@ def lengths_numpy(x, theta, y, phi, p=P):
         joint_base = np.array([s * p.a * math.cos(phi), y + s * p.a * math.sin(phi)])
         out.append(np.linalg.norm(joint_platform - joint_base))
     return np.array(out)
-
-
-def n_z_at_rest(p=P):
-    return p.h / math.hypot(p.h, p.a - p.R)
-
-
-def static_voltage(p=P, mass=None):
-    """Voltage per actuator that holds the platform still at rest: M g = 2 n_z F, F = (K_B K_T/R_T) V."""
-    mass = p.M_P if mass is None else mass
-    return mass * p.g / (2.0 * n_z_at_rest(p)) * p.R_T / (p.K_B * p.K_T)
 
 
 def test_rest_geometry_matches_spec():
@@ -69,8 +61,7 @@ def test_static_equilibrium_voltage_holds_the_platform():
 
 def test_free_sinking_speed_with_zero_voltage():
     # Steady state of M x_ddot = -c_v (sum n_z^2) x_dot - M g, c_v = K_B^2 (K_T K_E/R_T + C_f).
-    c_v = P.K_B ** 2 * (P.K_T * P.K_E / P.R_T + P.C_f)
-    expected = -P.M_P * P.g / (c_v * 2 * n_z_at_rest() ** 2)
+    expected = -sink_speed()
     model = PlatformModel(params=P)
     for _ in range(75):  # 50 ms: many 1.2 ms time constants, 0.6 mm of sinking
         model.step(1 / 1500, 0.0, 0.0, REST)
@@ -80,7 +71,7 @@ def test_free_sinking_speed_with_zero_voltage():
 
 def test_coulomb_friction_slows_the_sink():
     params = PlatformParameters(T_c=0.004, omega_c=2.0)
-    c_v = params.c_v
+    c_v = damping(params)
     n_z = n_z_at_rest(params)
 
     def force_balance(v):  # per actuator: n_z F = M g/2 with F = -c_v l_dot - K_B T_c tanh(K_B l_dot/omega_c)
@@ -93,7 +84,7 @@ def test_coulomb_friction_slows_the_sink():
     for _ in range(75):
         model.step(1 / 1500, 0.0, 0.0, REST)
     assert model.state[2] == pytest.approx(expected, rel=2e-3)
-    assert abs(expected) < 0.9 * abs(-P.M_P * P.g / (P.c_v * 2 * n_z ** 2))
+    assert abs(expected) < 0.9 * sink_speed(params)   # slower than without friction
 
 
 def test_saturation_and_end_stop():

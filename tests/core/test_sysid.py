@@ -31,12 +31,10 @@ from dynplat_fmu.core.base_motion import SineMotion
 from dynplat_fmu.core.block_parts import HatParameters
 from dynplat_fmu.core.filters import CutoffLoweredWarning
 from dynplat_fmu.core.kinematics import interior_angles, jacobian
-from dynplat_fmu.core.parameters import PlatformParameters
-from dynplat_fmu.core.platform import PlatformModel
 from dynplat_fmu.core.sysid import MODE_DIVISION, MODE_LITERAL, MODE_RLS, SystemIdentification
 
-H = 1.0 / 1500.0
-P = PlatformParameters()
+from plant import H, P, closed_loop, static_force, static_voltage
+
 W = 6.0
 PITCH = math.radians(2.0)
 ALPHA0 = interior_angles(0.0, 0.0, 0.0, 0.0, P.R, P.a, P.h)[0]
@@ -103,7 +101,7 @@ def test_literal_form_leaks_the_static_load_into_pitch():
     # Predicted leak: A (H F) misses the 6 rad/s part of A(q(t)) F_DC. All coordinates move as
     # sin(6t), so that part is K sin(6t) with K the directional derivative along the
     # amplitudes; with theta_ddot = -W^2 theta0 sin(6t) the ratio reads J_P + K/(W^2 theta0).
-    F_DC = P.M_P * P.g / (2.0 * math.sin(ALPHA0))
+    F_DC = static_force(P)
 
     def pitch_row_load(s):
         J = jacobian(0.010 * s, PITCH * s, 0.010 * s, PITCH * s, P.R, P.a, P.h)
@@ -150,17 +148,14 @@ def test_valid_needs_enough_gated_samples():
 def test_full_plant_estimates_within_two_percent():
     hats = HatParameters(M_P=1.1 * P.M_P, J_P=0.9 * P.J_P)
     sysid = SystemIdentification(hats=hats)
-    V_static = P.M_P * P.g / (2.0 * math.sin(ALPHA0)) * P.R_T / (P.K_B * P.K_T)
-    plant = PlatformModel(params=P)
-    base = SineMotion()
+    V_static = static_voltage(P)
     rows = []
-    for k in range(int(round(9.0 / H))):
-        t = k * H
-        m_L = 2.0 if t >= 5.0 else 0.0
-        b = base.evaluate(t)
-        s = plant.signals(V_static, V_static, b, m_L=m_L)
+
+    def control(t, s, b):
         rows.append(sysid.step(t, s.F1, s.F2, s.x_ddot, s.theta_ddot, s.alpha1, s.alpha2, s.theta))
-        plant.step(H, V_static, V_static, b, m_L=m_L)
+        return V_static, V_static
+
+    closed_loop(control, 9.0, base=SineMotion().evaluate, payload=lambda t: 2.0 if t >= 5.0 else 0.0, v0=V_static)
     out = np.array(rows, dtype=float)
     M4, J4, valid4 = at(out, 4.0)
     assert M4 == pytest.approx(P.M_P, rel=0.02) and J4 == pytest.approx(P.J_P, rel=0.02) and valid4

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -57,8 +58,10 @@ def _answers(model, built_fmus, unpacked) -> list[dict]:
     """The worker's lines for one FMU (run once per module); fails the test on a hang or crash."""
     if model not in _ANSWERS:
         try:
+            # the worker imports fmi_host from tests/, which a script's own folder does not give it
+            path = os.pathsep.join(filter(None, (str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH"))))
             run = subprocess.run([sys.executable, __file__, str(unpacked[model][0]), str(built_fmus[model])],
-                                 capture_output=True, text=True, timeout=TIMEOUT, cwd=Path(__file__).parent)
+                                 capture_output=True, text=True, timeout=TIMEOUT, env=dict(os.environ, PYTHONPATH=path))
         except subprocess.TimeoutExpired as timeout:
             out = timeout.stdout.decode() if isinstance(timeout.stdout, bytes) else (timeout.stdout or "")
             started = [line.split()[1] for line in out.splitlines() if line.startswith("START")]

@@ -14,8 +14,9 @@ from dynplat_fmu.core.base_motion import IrregularSea
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
 from fmi_host import ERROR, OK, WARNING, start, vr
+from plant import n_z_at_rest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 MODELS = tuple(FMU_CLASSES)
 H = 1 / 1500
 
@@ -402,8 +403,7 @@ def test_fmpy_cli_runs_the_platform_with_the_shipped_input(built_fmus, tmp_path)
     p = PlatformParameters()
     # 0.1 V more on actuator 2 alone: its rod moves at dF/c_v while actuator 1 stays, so
     # theta_dot = dF / (2 n_z R c_v) with n_z the rest direction cosine.
-    n_z = p.h / math.hypot(p.h, p.a - p.R)
-    expected = 0.1 * p.force_per_volt / (2 * n_z * p.R * p.c_v)
+    expected = 0.1 * p.force_per_volt / (2 * n_z_at_rest(p) * p.R * p.c_v)
     late = data["time"] > 1.2
     slope = np.polyfit(data["time"][late], data["theta"][late], 1)[0]
     assert slope == pytest.approx(expected, rel=5e-3)

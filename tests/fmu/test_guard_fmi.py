@@ -217,12 +217,9 @@ def test_serialized_state_bytes_are_checked_before_the_model_sees_them(instance)
 # --------------------------------------------------------------------------- end to end
 
 
-def test_cli_run_from_a_temporary_folder_with_odd_characters(built_fmus, tmp_path):
+def test_cli_run_from_a_temporary_folder_with_odd_characters(scenario_archive, tmp_path):
     """The issue's report: TMPDIR with '+' and a space made `dynplat simulate` exit 139."""
-    from dynplat_fmu.scenarios import scenarios
-    from dynplat_fmu.ssp.writer import pack_ssp
-
-    archive = pack_ssp(scenarios()["fig10"], built_fmus["Platform"].parent, tmp_path / "fig10.ssp")
+    archive = scenario_archive("fig10")
     odd = tmp_path / "C++ models é#%"
     odd.mkdir()
     env = dict(os.environ, TMPDIR=str(odd))

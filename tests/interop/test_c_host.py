@@ -1,13 +1,12 @@
 """The Platform FMU in a host that is not Python: tests/c_host/host.c, a plain C program
 that dlopens binaries/linux64/Platform.so and runs it (here 1 s at the static voltage,
-recording x and F1; tests/test_importers.py runs every FMU in it).
+recording x and F1; tests/interop/test_importers.py runs every FMU in it).
 
 It runs with the environment `dynplat env` prints (dynplat_fmu.fmu.environment.python_environment()):
 LD_PRELOAD of libpython (pythonfmu's binary does not link it), PYTHONHOME, PYTHONPATH.
 Without LD_PRELOAD the guard library cannot load pythonfmu's binary (undefined symbol
 _Py_NoneStruct): fmi2Instantiate logs that as fmi2Fatal and returns NULL.
 """
-import math
 import os
 import shutil
 import subprocess
@@ -21,9 +20,11 @@ from fmpy import extract, read_model_description
 
 from dynplat_fmu.fmu.environment import python_environment
 
-HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
+from plant import static_force, static_voltage
+
+HOST_SOURCE = Path(__file__).resolve().parents[1] / "c_host" / "host.c"
 FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"   # the standard fmi2FunctionTypes.h, fmi2TypesPlatform.h
-STATIC_VOLTAGE = 0.8966   # V on both actuators: holds the platform at x = 0 (Table 1 defaults)
+STATIC_VOLTAGE = static_voltage()   # V on both actuators: holds the platform at x = 0 (Table 1 defaults)
 STEPS, H = 1500, 1.0 / 1500.0
 
 
@@ -82,10 +83,6 @@ def rows(stdout) -> list[list[float]]:
     return [[float(v) for v in line.split()[1:]] for line in stdout.splitlines() if line.startswith("ROW ")]
 
 
-def _default(md, name):
-    return float(next(v for v in md.modelVariables if v.name == name).start)
-
-
 def test_python_environment_points_at_this_python():
     env = python_environment()
     assert Path(env["LD_PRELOAD"]).is_file(), env["LD_PRELOAD"]
@@ -107,11 +104,8 @@ def test_c_host_runs_the_platform_at_the_static_voltage(host_binary, platform):
     assert result.stdout.rstrip().endswith("OK")
     table = rows(result.stdout)
     assert len(table) == STEPS and table[-1][0] == pytest.approx(STEPS * H, rel=1e-12)
-    _, md = platform
-    n_z = _default(md, "h") / math.hypot(_default(md, "h"), _default(md, "a") - _default(md, "R"))
-    expected_f1 = _default(md, "M_P") * _default(md, "g") / (2.0 * n_z)
     assert max(abs(x) for _, x, _ in table) < 1e-6
-    assert table[-1][2] == pytest.approx(expected_f1, rel=1e-3)
+    assert table[-1][2] == pytest.approx(static_force(), rel=1e-3)
 
 
 def test_c_host_without_ld_preload_cannot_instantiate(host_binary, platform):

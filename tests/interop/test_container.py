@@ -12,7 +12,6 @@ from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.master import simulate
 from dynplat_fmu.metrics import load
 from dynplat_fmu.scenarios import scenarios
-from dynplat_fmu.ssp.writer import pack_ssp
 
 H = 1 / 1500
 COLUMNS = ["Platform.x", "Platform.theta", "ControlSum.V1"]
@@ -33,11 +32,11 @@ def test_parameters_and_outputs_read_back(container):
     assert (result["Platform.stroke"] == 0.25).all() and (result["EquilibriumPoint.t_on"] == 5.0).all()
 
 
-def test_container_matches_the_master_in_jacobi_mode(container, built_fmus, tmp_path):
+def test_container_matches_the_master_in_jacobi_mode(container, scenario_archive, tmp_path):
     overrides = {"EquilibriumPoint.t_on": 1.0}
     got = simulate_fmu(str(container), stop_time=2.0, step_size=H, output_interval=H, output=COLUMNS,
                        start_values=overrides)
-    ssp = pack_ssp(scenarios()["fig10"], built_fmus["Platform"].parent, tmp_path / "fig10.ssp")
+    ssp = scenario_archive("fig10")
     reference = load(simulate(ssp, tmp_path / "r.csv", stop_time=2.0, algorithm="jacobi", progress=False,
                               record=COLUMNS, overrides=overrides))
     # The container starts its connections at 0: over the first step the Platform misses the

@@ -37,8 +37,6 @@ if _probe.returncode != 0:
 
 from dynplat_fmu.master import simulate  # noqa: E402
 from dynplat_fmu.metrics import load  # noqa: E402
-from dynplat_fmu.scenarios import scenarios  # noqa: E402
-from dynplat_fmu.ssp.writer import pack_ssp  # noqa: E402
 
 H = 1 / 1500
 
@@ -107,11 +105,9 @@ def run_ecos(tmp_path, mode, archive, steps, signals, step=H):
 
 
 @pytest.fixture(scope="module")
-def archives(built_fmus, tmp_path_factory):
+def archives(scenario_archive):
     """{scenario: the archive `dynplat build` writes}, packed from this checkout's FMUs."""
-    folder = next(iter(built_fmus.values())).parent
-    work = tmp_path_factory.mktemp("ecos_ssp")
-    return {name: pack_ssp(scenarios()[name], folder, work / f"{name}.ssp") for name in ("fig10", "fig16")}
+    return {name: scenario_archive(name) for name in ("fig10", "fig16")}
 
 
 PROBES = ["EquilibriumPoint.t_on", "Feedforward.t_on", "Platform.stroke", "Platform.x"]

@@ -29,7 +29,7 @@ from fmpy import extract, read_csv, read_model_description, simulate_fmu
 from dynplat_fmu.fmi.registry import FMU_CLASSES
 from test_c_host import compile_host, host_environment, rows
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 IMPORTERS = Path(os.environ.get("DYNPLAT_IMPORTERS", REPO.parent / "shared" / "importers"))
 FMUSIM = IMPORTERS / "bin" / "fmusim"
 CHECKER = IMPORTERS / "bin" / "fmuCheck.linux64"

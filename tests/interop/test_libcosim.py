@@ -165,12 +165,12 @@ def test_libcosim_runs_fig16_ssp_like_the_jacobi_master(tmp_path, fmu_dir):
     compare_same_grid(tmp_path, fmu_dir, "fig16", 3.0, ["Platform.x", "Platform.theta"])
 
 
-def test_libcosim_and_ecos_agree_on_fig16(tmp_path, fmu_dir):
+def test_libcosim_and_ecos_agree_on_fig16(tmp_path, scenario_archive):
     """Two independent C++ engines that initialise the FMI way agree on fig16 at the same step
     (666 666 ns): what separates both from the product's master is the initialisation above."""
     from test_ecos import run_ecos          # skips this test when ecospy cannot be imported
     signals = ["Platform.x", "Platform.theta", "Platform.F1", "ControlSum.V1"]
-    archive = pack_ssp(scenarios()["fig16"], fmu_dir, tmp_path / "fig16.ssp")
+    archive = scenario_archive("fig16")
     steps = 4500
     time_ns, libcosim = run_libcosim(tmp_path, "ssp", archive, steps, signals)
     time, _, ecos = run_ecos(tmp_path, "bindings", archive, steps, signals, step=H_NS * 1e-9)

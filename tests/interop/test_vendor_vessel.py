@@ -117,7 +117,7 @@ def vendor_system(update_interval: float = UPDATE, **adapter_parameters):
 
 
 @pytest.fixture(scope="module")
-def runs(built_fmus, vendor_fmu, tmp_path_factory):
+def runs(built_fmus, vendor_fmu, scenario_archive, tmp_path_factory):
     """{"nominal": fig16 as shipped, 10.0 / 50.0: the vendor's system at that update rate (Hz) with the
     adapter's defaults, "10 Hz fast": at 10 Hz with FAST_CLEAN}."""
     work = tmp_path_factory.mktemp("vendor_runs")
@@ -127,9 +127,8 @@ def runs(built_fmus, vendor_fmu, tmp_path_factory):
         shutil.copy(path, fmu_dir)
     shutil.copy(vendor_fmu, fmu_dir / "Vessel.fmu")
     record = ["Platform.x", "Platform.theta", "Platform.stroke_alarm", "BaseEstimator.omega_est"]
-    ssp = pack_ssp(scenarios()["fig16"], fmu_dir, work / "fig16.ssp")
-    results = {"nominal": load(simulate(ssp, work / "nominal.csv", stop_time=STOP, decimation=3, progress=False,
-                                        record=record + ["BaseMotion.y", "BaseMotion.phi"]))}
+    results = {"nominal": load(simulate(scenario_archive("fig16"), work / "nominal.csv", stop_time=STOP, decimation=3,
+                                        progress=False, record=record + ["BaseMotion.y", "BaseMotion.phi"]))}
     for key, rate, parameters in ((10.0, 10.0, {}), (50.0, 50.0, {}), ("10 Hz fast", 10.0, FAST_CLEAN)):
         name = str(key).replace(" ", "_")
         ssp = pack_ssp(vendor_system(1.0 / rate, **parameters), fmu_dir, work / f"fig16_vendor_{name}.ssp")

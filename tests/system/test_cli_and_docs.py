@@ -6,7 +6,7 @@ from pathlib import Path
 
 from dynplat_fmu.export.readme_tables import update_readme
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_readme_port_tables_are_current(built_fmus, tmp_path):
@@ -36,10 +36,8 @@ def test_user_mistakes_give_one_line_and_exit_2(tmp_path):
         assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
 
 
-def test_simulate_metrics_and_plot_from_the_command_line(built_fmus, tmp_path):
-    from dynplat_fmu.scenarios import scenarios
-    from dynplat_fmu.ssp.writer import pack_ssp
-    ssp = pack_ssp(scenarios()["fig10"], built_fmus["Platform"].parent, tmp_path / "fig10.ssp")
+def test_simulate_metrics_and_plot_from_the_command_line(scenario_archive, tmp_path):
+    ssp = scenario_archive("fig10")
     result, png = tmp_path / "fig10.csv", tmp_path / "fig10.png"
     # Without the Feedforward the platform keeps following the base after 10.5 s.
     out = run_cli("simulate", str(ssp), "--set", "Feedforward.enabled=false", "--output-interval", "0.004",

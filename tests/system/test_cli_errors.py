@@ -23,7 +23,7 @@ import pytest
 from dynplat_fmu.scenarios import component
 from dynplat_fmu.ssp.model import Connection
 from dynplat_fmu.ssp.writer import pack_ssp, without_unconnected_inputs
-from test_master import loop_system, rewritten
+from archives import loop_system, rewritten
 
 OLD = b'"time","old"\n0.0,1.0\n'   # an earlier result that must survive
 

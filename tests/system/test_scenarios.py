@@ -8,17 +8,15 @@ from dynplat_fmu.master import simulate
 from dynplat_fmu.metrics import evaluate, load
 from dynplat_fmu.scenarios import scenarios
 from dynplat_fmu.ssp.reader import validate_ssp
-from dynplat_fmu.ssp.writer import pack_ssp, write_sources
+from dynplat_fmu.ssp.writer import write_sources
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SYSTEMS = scenarios()
 
 
 @pytest.fixture(scope="module")
-def archives(built_fmus, tmp_path_factory):
-    root = tmp_path_factory.mktemp("scenarios")
-    return {name: pack_ssp(system, built_fmus["Platform"].parent, root / f"{name}.ssp")
-            for name, system in SYSTEMS.items()}
+def archives(scenario_archive):
+    return {name: scenario_archive(name) for name in SYSTEMS}
 
 
 @pytest.fixture(scope="module")
