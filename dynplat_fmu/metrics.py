@@ -30,12 +30,13 @@ class Criterion:
     passed: bool
 
     def line(self) -> str:
+        """The criterion as one report line: PASS/FAIL, name, value and limit with the unit."""
         verdict = "PASS" if self.passed else "FAIL"
         return f"{verdict}  {self.name}: {self.value:.4g} {self.unit} (limit {self.limit:.4g} {self.unit})"
 
 
 def load(path: str | Path) -> dict[str, np.ndarray]:
-    """A result CSV (fmpy's format) as {column: array}."""
+    """The result CSV at `path` (fmpy's format) as {column: array}; "time" is in s."""
     data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
     if data.dtype.names is None or "time" not in data.dtype.names:
         raise ValueError(f"{path}: not a result CSV with a 'time' column")
@@ -53,7 +54,8 @@ def _window(result, name, t0, t1):
 
 
 def fit(result, name, t0, t1, omega=BASE_OMEGA):
-    """(offset, drift per s, amplitude at omega) of a signal over [t0, t1]."""
+    """(offset, drift per s, amplitude at omega) of the signal `name` of `result` (from load)
+    over [t0, t1] (s), least squares; omega in rad/s. Units: the signal's, its unit per s."""
     t, y = _window(result, name, t0, t1)
     tc = t - t.mean()
     basis = np.column_stack([np.ones_like(t), tc, np.sin(omega * t), np.cos(omega * t)])
@@ -62,21 +64,26 @@ def fit(result, name, t0, t1, omega=BASE_OMEGA):
 
 
 def peak_to_peak(result, name, t0, t1):
+    """Peak-to-peak value of the signal `name` of `result` (from load) over [t0, t1] (s), in its unit."""
     return float(np.ptp(_window(result, name, t0, t1)[1]))
 
 
 def value_at(result, name, t):
+    """The signal `name` of `result` (from load) at the recorded time nearest to t (s), in its unit."""
     times, values = result["time"], result[name]
     return float(values[np.argmin(np.abs(times - t))])
 
 
 def rms(result, name, t0, t1):
+    """Root mean square of the signal `name` of `result` (from load) over [t0, t1] (s), in its unit."""
     y = _window(result, name, t0, t1)[1]
     return float(np.sqrt(np.mean(y ** 2)))
 
 
 def high_frequency_rms(result, name, t0, t1, omega=BASE_OMEGA):
-    """RMS of what the drift-and-base-frequency fit leaves (the high-frequency error)."""
+    """RMS of what the drift-and-base-frequency fit leaves (the high-frequency error) of the
+    signal `name` of `result` (from load) over [t0, t1] (s); omega (rad/s) is the base frequency
+    of the fit (see fit). In the signal's unit."""
     t, y = _window(result, name, t0, t1)
     tc = t - t.mean()
     basis = np.column_stack([np.ones_like(t), tc, np.sin(omega * t), np.cos(omega * t)])
@@ -178,7 +185,7 @@ SEA_WINDOW_START = 30.0   # s: the sea's criteria exclude the start (estimator t
 
 
 def sea_criteria(result: dict, t0: float = SEA_WINDOW_START, t1: float | None = None) -> list[Criterion]:
-    """The sea scenario over [t0, t1] (default 30 s to the end): heave and pitch RMS
+    """The sea scenario's criteria on `result` (from load) over [t0, t1] (s; default 30 s to the end): heave and pitch RMS
     attenuation 1 - RMS(x)/RMS(y) >= 90 % (same for theta/phi), peak |x| < 5 mm, then for
     information the base RMS and, when recorded, the BaseEstimator's RMS errors of y*, y_dot*,
     phi*, phi_dot* in % of the true signal's RMS."""

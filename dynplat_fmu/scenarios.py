@@ -75,11 +75,17 @@ def _hats(errors: dict[str, float], model: str) -> dict:
 
 @dataclass
 class Wiring:
-    """How the blocks present in a system are connected (the product's standard wiring)."""
-    feedforward_from_estimator: bool = False    # rig: base position/velocity estimated, acceleration measured
+    """How the blocks present in a system are connected (the product's standard wiring).
+
+    feedforward_from_estimator: when a BaseEstimator is present, the Feedforward takes its y*,
+    y_dot*, phi*, phi_dot* and the Platform's measured y_ddot, phi_ddot instead of the true base
+    motion (the rig)."""
+    feedforward_from_estimator: bool = False
 
 
 def wire(components: list[Component], wiring: Wiring = Wiring()) -> list[Connection]:
+    """The connections of the standard wiring among `components` (a link is made only when
+    both of its ends are present), as chosen by `wiring`."""
     present = {c.name for c in components}
     links: list[tuple[str, str]] = []
 

@@ -338,7 +338,8 @@ def analog_butterworth(order: int, cutoff_hz: float) -> tuple[np.ndarray, np.nda
 
 
 class Integrator:
-    """Trapezoidal integrator y[k] = y[k-1] + h/2 (u[k] + u[k-1]), with optional clamping."""
+    """Trapezoidal integrator y[k] = y[k-1] + h/2 (u[k] + u[k-1]), with optional clamping:
+    sample_time is h (s); lower and upper bound y (in u's unit times s)."""
 
     def __init__(self, *, sample_time: float, lower: float = -math.inf, upper: float = math.inf):
         self.h = sample_time

@@ -62,7 +62,7 @@ def _bundled_sources() -> list[Path]:
 
 
 def bundle_name(model_name: str) -> str:
-    """Package name of an FMU's bundled code: model, version and a hash of the sources."""
+    """Package name of the bundled code of the FMU model_name: model, version and a hash of the sources."""
     digest = hashlib.sha256()
     for path in _bundled_sources():
         digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
@@ -71,11 +71,12 @@ def bundle_name(model_name: str) -> str:
 
 
 def model_guid(model_name: str, bundle: str) -> str:
-    """The FMU's GUID, derived from the bundled code so that builds are reproducible."""
+    """The GUID of the FMU model_name, derived from its bundle (bundle_name) so that builds are reproducible."""
     return str(uuid.uuid5(uuid.NAMESPACE_URL, f"dynplat-fmu/{bundle}/{model_name}"))
 
 
 def model_description(model_name: str, bundle: str) -> bytes:
+    """modelDescription.xml (UTF-8 bytes) of the FMU model_name whose code is the package `bundle`."""
     cls = slave_class(model_name)
     slave = cls(instance_name="modelDescription")
     slave.guid = model_guid(model_name, bundle)
@@ -114,5 +115,6 @@ def build_fmu(model_name: str, dest: Path) -> Path:
 
 
 def build_all(dest: Path) -> list[Path]:
+    """Build every product FMU into the folder dest; returns their paths."""
     return [build_fmu(name, dest) for name in FMU_CLASSES]
 

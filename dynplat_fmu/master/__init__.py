@@ -102,6 +102,31 @@ def simulate(ssp: str | Path, output_file: str | Path = "result.csv", *, stop_ti
     naming the instance, variable and time), is interrupted (Interrupted) or cannot write
     (UserInputError) leaves an earlier file as it was and keeps its rows in
     <stem>.partial.csv, named by the exception's `partial` or its message.
+
+    Parameters
+    ----------
+    ssp : str or Path
+        The system: an SSP archive (.ssp) or an unpacked SSP folder.
+    output_file : str or Path
+        The result CSV (fmpy's format: a "time" column, s, then one column per signal).
+    stop_time : float, optional
+        Stop time, s; None takes the SSD's DefaultExperiment.
+    step_size : float, optional
+        Communication step h, s; None takes the SSD's (the product's 1/1500 s).
+    overrides : dict, optional
+        {"Instance.variable": value} set after the SSV bindings, in the variable's unit.
+    algorithm : str
+        "gauss-seidel" (default) or "jacobi", see master/algorithm.py.
+    record : list of str, optional
+        "Instance.variable" columns to write; None: every connected output.
+    decimation : int
+        Write every decimation-th step (1: every step).
+    progress : bool
+        Show a progress line on a terminal (stderr).
+    real_time : float, optional
+        Pace the run at this many simulated seconds per wall-clock second; None: as fast as possible.
+    echo_log : bool
+        Print every FMU log message (else only warnings; errors are raised).
     """
     if algorithm not in ALGORITHMS:
         raise UserInputError(f"unknown algorithm {algorithm!r}; choose {' or '.join(ALGORITHMS)}")

@@ -17,16 +17,16 @@ BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 class Parameter:
     """A parameter value bound to a component (SSV ssv:Parameter)."""
     name: str                       # the FMU variable name, e.g. "M_P"
-    value: float | int | bool | str
-    type: str = REAL
-    unit: str | None = None
+    value: float | int | bool | str  # in `unit`
+    type: str = REAL                # REAL, INTEGER, BOOLEAN or STRING
+    unit: str | None = None         # an ssc:Unit name; None: the FMU variable's unit
 
 
 @dataclass(frozen=True)
 class Unit:
     """An ssc:Unit (or an FMI 2.0 Unit): a value v in this unit is factor v + offset in the SI
     base units raised to `exponents` (BASE_UNITS order)."""
-    name: str
+    name: str                       # e.g. "mm"
     exponents: tuple[int, ...] = (0,) * len(BASE_UNITS)
     factor: float = 1.0
     offset: float = 0.0
@@ -48,10 +48,10 @@ def conversion(source: Unit, target: Unit) -> tuple[float, float]:
 @dataclass
 class Connector:
     """A component connector (ssd:Connector)."""
-    name: str
+    name: str                       # the FMU variable name
     kind: str                       # "input", "output" or "parameter"
-    type: str = REAL
-    unit: str | None = None
+    type: str = REAL                # REAL, INTEGER, BOOLEAN or STRING
+    unit: str | None = None         # an ssc:Unit name; None: dimensionless or not given
 
 
 @dataclass
@@ -59,8 +59,8 @@ class Component:
     """An FMU instance (ssd:Component). Its name is the instance name used in result columns."""
     name: str
     source: str                     # path inside the archive, e.g. "resources/Platform.fmu"
-    connectors: list[Connector] = field(default_factory=list)
-    parameters: list[Parameter] = field(default_factory=list)
+    connectors: list[Connector] = field(default_factory=list)   # its ssd:Connectors
+    parameters: list[Parameter] = field(default_factory=list)   # its SSV parameter set
 
 
 @dataclass
@@ -77,10 +77,10 @@ class Connection:
     The master converts the start connector's unit to the end connector's and then applies
     the transformation; with suppress_unit_conversion it applies the transformation only.
     """
-    start_element: str
-    start_connector: str
-    end_element: str
-    end_connector: str
+    start_element: str              # the component with the output
+    start_connector: str            # that output
+    end_element: str                # the component with the input
+    end_connector: str              # that input
     transformation: LinearTransformation | None = None
     suppress_unit_conversion: bool = False
 
@@ -100,16 +100,17 @@ class Event:
 @dataclass
 class System:
     """A whole co-simulation: components, connections, experiment and scenario events."""
-    name: str
-    description: str = ""
+    name: str                       # the ssd:System name
+    description: str = ""           # what the system shows, in prose
     components: list[Component] = field(default_factory=list)
     connections: list[Connection] = field(default_factory=list)
-    start_time: float = 0.0
-    stop_time: float = 20.0
-    step_size: float = 1.0 / 1500.0
+    start_time: float = 0.0         # s
+    stop_time: float = 20.0         # s
+    step_size: float = 1.0 / 1500.0  # s, the communication step
     events: list[Event] = field(default_factory=list)
 
     def component(self, name: str) -> Component:
+        """The component called `name`; KeyError if there is none."""
         for c in self.components:
             if c.name == name:
                 return c

@@ -48,15 +48,16 @@ def _q(ns, tag):
 class LoadedSystem:
     """A System read from disk, with where its FMUs are. Close it (or use `with`) to
     remove the folder an archive was extracted into."""
-    system: System
+    system: System                  # what the SSD and its SSVs say
     root: Path                      # the folder holding SystemStructure.ssd
-    ssd_path: Path
+    ssd_path: Path                  # that SystemStructure.ssd
     source: Path                    # what was given to read_ssp
     fmus: dict[str, Path] = field(default_factory=dict)   # component name -> FMU file
     units: dict[str, Unit] = field(default_factory=dict)  # the ssd:Units and ssv:Units definitions
     _tmp: tempfile.TemporaryDirectory | None = field(default=None, repr=False, compare=False)
 
     def fmu_path(self, component: str | Component) -> Path:
+        """The FMU file of `component` (a Component or its name); SspError if there is none."""
         name = component.name if isinstance(component, Component) else component
         try:
             return self.fmus[name]
@@ -627,8 +628,9 @@ def _errors(schema: etree.XMLSchema, tree, label: str) -> list[str]:
 
 
 def validate_ssd(path_or_bytes) -> list[str]:
-    """Errors of an SSD against SSP 1.0's SystemStructureDescription.xsd (as shipped with fmpy);
-    inline ssv:ParameterSets are checked against the SSV schema too. [] means valid."""
+    """Errors of an SSD (path_or_bytes: its file path or its bytes) against SSP 1.0's
+    SystemStructureDescription.xsd (as shipped with fmpy); inline ssv:ParameterSets are checked
+    against the SSV schema too. [] means valid."""
     label, tree, problems = _load(path_or_bytes, SSD_NAME)
     if tree is None:
         return problems
@@ -642,7 +644,8 @@ def validate_ssd(path_or_bytes) -> list[str]:
 
 
 def validate_ssv(path_or_bytes) -> list[str]:
-    """Errors of an SSV file against SSP 1.0's SystemStructureParameterValues.xsd. [] = valid."""
+    """Errors of an SSV file (path_or_bytes: its path or its bytes) against SSP 1.0's
+    SystemStructureParameterValues.xsd. [] = valid."""
     label, tree, problems = _load(path_or_bytes, "")
     if tree is None:
         return problems
@@ -653,7 +656,7 @@ def validate_ssv(path_or_bytes) -> list[str]:
 
 
 def validate_ssp(path) -> list[str]:
-    """validate_ssd + validate_ssv of every SSV the SSD references, for an archive or folder."""
+    """validate_ssd + validate_ssv of every SSV the SSD references, for the archive or folder at `path`."""
     path = Path(path)
     if path.is_file() and zipfile.is_zipfile(path):
         problems = []

@@ -84,7 +84,7 @@ def format_real(x: float) -> str:
 
 
 def format_value(value, type_: str, where: str) -> str:
-    """The SSV/annotation text of a typed value; SspError if value does not fit type_."""
+    """The SSV/annotation text of a typed value; SspError, naming `where`, if value does not fit type_."""
     if type_ == REAL:
         if isinstance(value, str) or not isinstance(value, (int, float)):
             raise SspError(f"{where}: Real value {value!r} is not a number")
@@ -143,7 +143,7 @@ def connectors_from_ports(ports, inputs: Iterable[str] | None = None) -> list[Co
 
 
 def parameters_from_ports(ports, values: Mapping[str, object]) -> list[Parameter]:
-    """Typed parameters (type and unit from the port table) for the given name -> value."""
+    """Typed parameters for `values` (name -> value), type and unit from the port table `ports`."""
     table = {p.name: p for p in ports}
     out = []
     for name, value in values.items():
@@ -162,8 +162,9 @@ _NAME = re.compile(r"^[^./\\\s][^/\\]*$")
 
 
 def check_system(system: System, where: str | None = None, archive_sources: bool = True) -> None:
-    """Raise SspError for anything the writer cannot write or the master cannot run.
+    """Raise SspError for anything the writer cannot write or the master cannot run in `system`.
 
+    where: how the messages name the system (default: system 'name').
     archive_sources: component sources must be relative .fmu paths inside the archive (what
     the writer needs; the reader, which resolves other tools' sources itself, skips this).
     """
@@ -435,7 +436,7 @@ def _component(c: Component, inline_parameters: bool) -> etree._Element:
 
 # --- files --------------------------------------------------------------------------------
 def write_sources(system: System, folder: Path) -> list[Path]:
-    """The readable source tree: folder/SystemStructure.ssd and folder/resources/<C>.ssv.
+    """The readable source tree of `system`: folder/SystemStructure.ssd and folder/resources/<C>.ssv.
 
     No FMUs (`pack_ssp` adds them). Returns the files written.
     """
@@ -453,7 +454,7 @@ def write_sources(system: System, folder: Path) -> list[Path]:
 
 
 def pack_ssp(system: System, fmu_dir: Path, dest: Path) -> Path:
-    """The archive dest (.ssp): SystemStructure.ssd, resources/*.ssv and the FMUs.
+    """The archive dest (.ssp) of `system`: SystemStructure.ssd, resources/*.ssv and the FMUs.
 
     Each component's FMU is fmu_dir/<file name of its source>, stored at its source path
     (e.g. source "resources/Platform.fmu" takes fmu_dir/Platform.fmu).
