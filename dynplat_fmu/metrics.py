@@ -39,6 +39,7 @@ class Criterion:
         return math.isinf(self.limit)
 
     def line(self) -> str:
+        """The criterion as one report line: INFO for an informational row, else PASS/FAIL with the limit."""
         if self.informational:
             return f"INFO  {self.name}: {self.value:.4g} {self.unit}".rstrip()
         verdict = "PASS" if self.passed else "FAIL"
@@ -78,7 +79,8 @@ def _window(result, name, t0, t1):
 
 
 def fit(result, name, t0, t1, omega=BASE_OMEGA):
-    """(offset, drift per s, amplitude at omega) of a signal over [t0, t1]."""
+    """(offset, drift per s, amplitude at omega) of the signal `name` of `result` (from load)
+    over [t0, t1] (s), least squares; omega in rad/s. Units: the signal's, its unit per s."""
     t, y = _window(result, name, t0, t1)
     tc = t - t.mean()
     basis = np.column_stack([np.ones_like(t), tc, np.sin(omega * t), np.cos(omega * t)])
@@ -87,21 +89,26 @@ def fit(result, name, t0, t1, omega=BASE_OMEGA):
 
 
 def peak_to_peak(result, name, t0, t1):
+    """Peak-to-peak value of the signal `name` of `result` (from load) over [t0, t1] (s), in its unit."""
     return float(np.ptp(_window(result, name, t0, t1)[1]))
 
 
 def value_at(result, name, t):
+    """The signal `name` of `result` (from load) at the recorded time nearest to t (s), in its unit."""
     times, values = result["time"], result[name]
     return float(values[np.argmin(np.abs(times - t))])
 
 
 def rms(result, name, t0, t1):
+    """Root mean square of the signal `name` of `result` (from load) over [t0, t1] (s), in its unit."""
     y = _window(result, name, t0, t1)[1]
     return float(np.sqrt(np.mean(y ** 2)))
 
 
 def high_frequency_rms(result, name, t0, t1, omega=BASE_OMEGA):
-    """RMS of what the drift-and-base-frequency fit leaves (the high-frequency error)."""
+    """RMS of what the drift-and-base-frequency fit leaves (the high-frequency error) of the
+    signal `name` of `result` (from load) over [t0, t1] (s); omega (rad/s) is the base frequency
+    of the fit (see fit). In the signal's unit."""
     t, y = _window(result, name, t0, t1)
     tc = t - t.mean()
     basis = np.column_stack([np.ones_like(t), tc, np.sin(omega * t), np.cos(omega * t)])
@@ -229,7 +236,7 @@ SEA_WINDOW_START = 30.0   # s: the sea's criteria exclude the start (estimator t
 
 
 def sea_criteria(result: dict, t0: float = SEA_WINDOW_START, t1: float | None = None) -> list[Criterion]:
-    """The sea scenario over [t0, t1] (default 30 s to the end): heave and pitch RMS
+    """The sea scenario's criteria on `result` (from load) over [t0, t1] (s; default 30 s to the end): heave and pitch RMS
     attenuation 1 - RMS(x)/RMS(y) >= 90 % (same for theta/phi), peak |x| < 5 mm, then for
     information the base RMS and, when recorded, the BaseEstimator's RMS errors of y*, y_dot*,
     phi*, phi_dot* in % of the true signal's RMS."""

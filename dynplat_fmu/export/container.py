@@ -20,7 +20,7 @@ declares only the platforms every inner FMU has binaries for.
 Differences from the product's master in Jacobi mode, measured on fig10: the container
 does not propagate initial values, so over the first step every connected input is 0 (the
 Platform misses the base's initial velocity: a constant offset of y_dot(0) h = 4e-5 m and
-(a/R) phi_dot(0) h = 1.7e-4 rad); otherwise the two agree (tests/test_container.py).
+(a/R) phi_dot(0) h = 1.7e-4 rad); otherwise the two agree (tests/interop/test_container.py).
 
 fmpy 0.3.32 writes the connections' type as "Real" where its runtime expects "Float64";
 `_finish_archive` rewrites the written container.json (the variables already use

@@ -2,7 +2,7 @@
 
 Synthetic results with known end-stop intervals check the figures exactly; real short
 co-simulations check that fig16 as shipped gives no warning and that the four mistakes of a
-vendor-vessel hook-up (tests/test_vendor_vessel.py's stand-in vendor FMU and adapter system)
+vendor-vessel hook-up (tests/interop/test_vendor_vessel.py's stand-in vendor FMU and adapter system)
 each give theirs: (a) the heave sign not flipped, (b) the lever arm left at 0, (c) the pitch
 fed in degrees, (d) a full-scale 0.5 m vessel motion on the ±50 mm rig.
 """

@@ -352,7 +352,7 @@ def test_a_tunable_parameter_that_cannot_be_tuned_fails(built_fmus, tmp_path):
 
 @pytest.fixture(scope="module")
 def vendor_10hz(tmp_path_factory):
-    """The stand-in vendor vessel of tests/test_vendor_vessel.py: no inputs, outputs updated at 10 Hz."""
+    """The stand-in vendor vessel of tests/interop/test_vendor_vessel.py: no inputs, outputs updated at 10 Hz."""
     from pythonfmu.builder import FmuBuilder
     from test_vendor_vessel import UPDATE, VESSEL_SCRIPT
     assert UPDATE == 0.1
