@@ -28,11 +28,11 @@ M_P, J_P, PAYLOAD = 9.1392, 0.37326, 2.0  # plant truth (Table 1) and the fig12 
 class Criterion:
     """A figure of a result against its limit; with an infinite limit it is for information
     (always passed, printed INFO)."""
-    name: str
-    value: float
-    limit: float
-    unit: str
-    passed: bool
+    name: str        # what is measured, over which window
+    value: float     # the figure, in `unit`
+    limit: float     # the bound it is held to, in `unit` (inf: informational)
+    unit: str        # the unit of value and limit, e.g. "mm/s", "%"
+    passed: bool     # whether the scenario's criterion holds
 
     @property
     def informational(self) -> bool:
@@ -47,12 +47,13 @@ class Criterion:
 
 
 def info(name: str, value: float, unit: str) -> Criterion:
-    """An informational row."""
+    """An informational row: the figure `value` in `unit` under the label `name`, no limit."""
     return Criterion(name, value, math.inf, unit, True)
 
 
 def load(path: str | Path) -> dict[str, np.ndarray]:
-    """A result CSV (fmpy's format) as {column: array}; ValueError when it is not one or has no rows."""
+    """The result CSV at `path` (fmpy's format) as {column: array}, "time" in s; ValueError when it
+    is not one or has no rows."""
     with open(path, newline="") as f:
         header = next(csv.reader(f), [])
         if "time" not in header:
@@ -272,9 +273,9 @@ def _relative(C, name, value, truth, tolerance):
 @dataclass
 class Difference:
     """One variable of two results on A's time grid (B interpolated onto it)."""
-    name: str
-    max_abs: float
-    rms: float
+    name: str                         # the column, e.g. "Platform.x"
+    max_abs: float                    # largest |A - B|, in the variable's unit
+    rms: float                        # RMS of A - B, in the variable's unit
     tolerance: float                  # atol + rtol * max |B|
 
     @property
@@ -284,8 +285,8 @@ class Difference:
 
 def compare(a: dict, b: dict, rtol: float = 1e-3, atol: float = 0.0,
             variables: list[str] | None = None) -> list[Difference]:
-    """Per-variable max and RMS of A - B over the times both results cover, B linearly
-    interpolated onto A's samples there; a variable passes when its largest difference is
+    """Per-variable max and RMS of A - B (results `a` and `b` as {column: array}) over the times
+    both results cover, B linearly interpolated onto A's samples there; a variable passes when its largest difference is
     within atol + rtol * max |B| (the reference's scale, as fmpy.util.validate_result bands
     the reference by its range). `variables` defaults to every column both hold.
     ValueError when the runs do not overlap in time, share no variable or lack a named one."""

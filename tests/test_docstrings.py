@@ -4,8 +4,8 @@ tests/docstrings_test.py.
 
 API lists what a user or a host program calls: the master's entry point, the SSP reader and
 writer, the FMU build, the metrics, the scenarios and the core blocks' constructors. A dataclass
-field may instead be documented by the comment on its declaration line (the parameter tables of
-core/). Members that answer to a protocol (the FMU slaves' FMI methods, the master's
+field may instead be documented by the comment on its declaration line, or by the description
+its declaration carries (core/declare.py, the parameter tables of core/). Members that answer to a protocol (the FMU slaves' FMI methods, the master's
 observers) are documented by that protocol and not listed.
 """
 import dataclasses
@@ -39,12 +39,14 @@ API = [master.simulate, master.whole_steps, package.build_fmu, package.build_all
 
 
 def _commented_fields(cls) -> set[str]:
-    """The dataclass fields of cls whose declaration line carries a comment."""
+    """The dataclass fields of cls whose declaration line carries a comment, or that are declared
+    with a description (core/declare.py's `quantity`, which also writes the port's)."""
     if not dataclasses.is_dataclass(cls):
         return set()
     source = inspect.getsource(cls)
     return {f.name for f in dataclasses.fields(cls)
-            if re.search(rf"^\s+{re.escape(f.name)}\s*:[^\n#]*#\s*\S", source, re.MULTILINE)}
+            if f.metadata.get("description")
+            or re.search(rf"^\s+{re.escape(f.name)}\s*:[^\n#]*#\s*\S", source, re.MULTILINE)}
 
 
 def undocumented(obj) -> list[str]:
