@@ -286,9 +286,9 @@ class Difference:
 def compare(a: dict, b: dict, rtol: float = 1e-3, atol: float = 0.0,
             variables: list[str] | None = None) -> list[Difference]:
     """Per-variable max and RMS of A - B (results `a` and `b` as {column: array}) over the times
-    both results cover, B linearly interpolated onto A's samples there; a variable passes when its largest difference is
-    within atol + rtol * max |B| (the reference's scale, as fmpy.util.validate_result bands
-    the reference by its range). `variables` defaults to every column both hold.
+    both results cover, B linearly interpolated onto A's samples there; a variable passes when
+    its largest difference is within atol + rtol * max |B| (the reference's scale, as
+    fmpy.util.validate_result bands the reference by its range). `variables` defaults to every column both hold.
     ValueError when the runs do not overlap in time, share no variable or lack a named one."""
     ta, tb = a["time"], b["time"]
     t0, t1 = max(ta[0], tb[0]), min(ta[-1], tb[-1])
