@@ -9,7 +9,8 @@ Layers, lowest first; a module imports only from its own layer or one below
   scenarios    the product's systems (paper figures, sea)
   master/      the co-simulation master
   metrics, plots   figures and pictures of a result
-  export/, compliance   OSP files, container FMU, cross-check, README tables; compliance checks
+  export/, compliance, sweep/   OSP files, container FMU, cross-check, README tables; compliance
+               checks; parameter sweeps on Dask and operability maps
   cli          the `dynplat` command
 """
 __version__ = "0.1.0"

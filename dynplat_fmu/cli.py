@@ -1,3 +1,4 @@
+# One file over 400 lines: every subcommand's parser and handler, so the command reads in one place.
 """The `dynplat` command line. User mistakes (and a result that cannot be written) print one
 line and exit 2, never a traceback, and so does a parameter or start value an FMU refuses
 while the system is set up; a simulation an FMU refused later prints one line naming
@@ -10,6 +11,7 @@ variable differs beyond the tolerance."""
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -31,6 +33,12 @@ from .ssp.reader import read_ssp
 from .ssp.vessel import HEAVE_SIGNS, ORIENTATIONS, PITCH_SIGNS, SIGNALS, SwapOptions, parse_mapping, swap_vessel
 from .ssp.writer import SspError, pack_ssp, write_sources
 from .summary import summarize
+from .sweep.cases import CaseError, parse_grid, read_sweep_file, read_table
+from .sweep.cases import grid as sweep_grid, seeds as sweep_seeds, value as sweep_value, values as sweep_values
+from .sweep.engine import cluster, prepare, run_sweep
+from .sweep.operability import Limits, cell_table, heatmaps, read_scatter, sea_parameter, workability
+from .sweep.operability import cases as operability_cases
+from .sweep.store import KEY as CASE_KEY, ResultTable
 REPO_SSP = Path("ssp")
 
 
@@ -307,6 +315,155 @@ def _add_vessel(commands) -> None:
     vessel.set_defaults(run=_vessel)
 
 
+# --- sweep and operability (docs/sweep.md) ------------------------------------------------
+def _sweep_sets(items: list[str]) -> dict:
+    return {name: sweep_value(text) for name, text in _parse_sets(items).items()}
+
+
+def _run_sweep(args, ssp: Path, cases: list[dict], stop_time, table_path: Path, series_dir=None):
+    """Check the cases, run them on the chosen cluster, print the one-line summary."""
+    if args.workers is not None and (args.scheduler or args.workers < 1):
+        raise UserError("--workers takes a number >= 1 and applies to the embedded cluster, not to --scheduler")
+    try:
+        prepare(ssp, cases, stop_time, args.step_size)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    table = ResultTable(table_path, csv=args.csv, resume=args.resume)
+    with cluster(args.workers, args.scheduler) as client:
+        report = run_sweep(client, ssp, cases, table, stop_time=stop_time, step_size=args.step_size,
+                           decimation=args.decimation, fail_on_alarm=args.fail_on_alarm, series_dir=series_dir,
+                           series_decimation=args.series_decimation, progress=False if args.no_progress else None)
+    print(report.line())
+    return report
+
+
+def _sweep(args) -> None:
+    spec = None
+    try:
+        if sum(map(bool, (args.grid or args.seeds, args.cases, args.sweep_file))) > 1:
+            raise UserError("give the cases by --grid/--seeds, by --cases or by --sweep-file, not several")
+        spec = read_sweep_file(args.sweep_file) if args.sweep_file else None
+        if args.cases:
+            cases = read_table(args.cases)
+        elif spec is not None:
+            cases = spec.cases
+        else:
+            cases = sweep_grid(parse_grid(args.grid or []), sweep_seeds(args.seeds) if args.seeds else None,
+                               args.seed_parameter)
+    except CaseError as e:
+        raise UserError(str(e)) from None
+    ssp = args.ssp or (spec.ssp if spec else None)
+    if ssp is None or not Path(ssp).exists():
+        raise UserError(f"no such SSP archive or folder: {ssp}" if ssp else "give the SSP (or ssp in the sweep file)")
+    fixed = {**(spec.fixed if spec else {}), **_sweep_sets(args.set)}
+    stop_time = args.stop_time if args.stop_time is not None else (spec.stop_time if spec else None)
+    report = _run_sweep(args, Path(ssp), [{**fixed, **case} for case in cases], stop_time, Path(args.output),
+                        Path(args.series_dir) if args.series_dir else None)
+    if report.failed:
+        raise SystemExit(1)
+
+
+def _operability(args) -> None:
+    ssp = Path(args.ssp)
+    if not ssp.exists():
+        raise UserError(f"no such SSP archive or folder: {ssp}")
+    try:
+        hs, tp, seed_list = sweep_values(args.hs), sweep_values(args.tp), sweep_seeds(args.seeds)
+        scatter = read_scatter(args.scatter)
+        overrides = _sweep_sets(args.set)
+        system = _scenario_of(ssp)
+        limits = Limits.given(args.heave_rms_limit, args.pitch_rms_limit, args.alarm_share_limit,
+                              sea_parameter(system, overrides, "froude_scale"), args.limit_scale)
+    except (CaseError, ValueError) as e:
+        raise UserError(str(e)) from None
+    out = Path(args.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    report = _run_sweep(args, ssp, [{**case, **overrides} for case in operability_cases(hs, tp, seed_list)],
+                        args.stop_time, out / "cases.parquet")
+    frame = ResultTable(out / "cases.parquet", resume=True).frame()
+    cells = cell_table(frame[frame[CASE_KEY].isin(report.keys)], limits)
+    cells.to_csv(out / "operability.csv", index=False)
+    heatmaps(cells, limits, out / "operability.png")
+    gamma = sea_parameter(system, overrides, "gamma")
+    work = workability(cells, scatter, gamma)
+    (out / "operability.json").write_text(json.dumps({
+        "limits": limits.lines(), "froude_scale": limits.froude_scale, "gamma": gamma, "Tp_per_Tz": work.tp_per_tz,
+        "seeds": seed_list, "Hs": hs, "Tp": tp, "operable_cells": int(cells["operable"].sum()), "cells": len(cells),
+        "workability_percent": work.percent, "outside_map_percent": work.outside_percent,
+        "scatter": str(args.scatter or "shipped IACS Rec. 34 North Atlantic"), "scatter_source": scatter.source},
+        indent=2) + "\n")
+    for line in limits.lines():
+        print(f"limit: {line}")
+    print(f"operable: {int(cells['operable'].sum())} of {len(cells)} Hs x Tp cells")
+    print(f"workability {work.percent:.3g} % of the scatter diagram ({work.outside_percent:.3g} % of its sea states "
+          f"lie beyond the map; Tp = {work.tp_per_tz:.4g} Tz, JONSWAP gamma {gamma:g})")
+    about = " ".join(itertools.takewhile(lambda line: not line.startswith("Format"), scatter.source))
+    print(f"scatter diagram {args.scatter or '(shipped)'}: {about}")
+    print(f"wrote {out / 'operability.csv'}, {out / 'operability.png'}, {out / 'operability.json'}")
+
+
+def _sweep_engine_options(parser) -> None:
+    parser.add_argument("--stop-time", type=float, help="s (default: the SSP's)")
+    parser.add_argument("--step-size", type=float, help="communication step in s (default: the SSP's)")
+    parser.add_argument("--decimation", type=int, default=1,
+                        help="record every n-th step for the metrics (default 1, as dynplat simulate)")
+    parser.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="the same in every case")
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    engine.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
+    parser.add_argument("--resume", action="store_true", help="continue the table: skip the cases already in it")
+    parser.add_argument("--csv", action="store_true", help="also write the table as CSV beside the Parquet")
+    parser.add_argument("--fail-on-alarm", action="store_true", help="a case whose run summary warns is failed")
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def _add_sweep(commands) -> None:
+    sweep = commands.add_parser(
+        "sweep", help="run an SSP over many parameter values on Dask, one row per case in a Parquet table",
+        description="Cases from --grid (and --seeds), a case table (--cases) or a TOML sweep file; each a full "
+                    "co-simulation in a worker process; the table (Parquet) is rewritten as each case finishes. "
+                    "Exit 1 when a case failed (docs/sweep.md).")
+    sweep.add_argument("ssp", nargs="?", help="the SSP archive or folder (default: the sweep file's ssp)")
+    sweep.add_argument("--grid", action="append", metavar="INSTANCE.VAR=START:STOP:STEP|A,B,C",
+                       help="an axis of the grid (stop included); the axes' product is the cases")
+    sweep.add_argument("--seeds", metavar="1-3|1,4,9", help="every grid case with each of these seeds")
+    sweep.add_argument("--seed-parameter", default="BaseMotion.seed", help="the parameter --seeds sets")
+    sweep.add_argument("--cases", metavar="TABLE", help="a CSV or Parquet table: one row per case, one column per "
+                                                        "parameter Instance.variable")
+    sweep.add_argument("--sweep-file", metavar="TOML", help="a sweep file (ssp, stop_time, seeds, [grid], [set], "
+                                                            "or [[cases]])")
+    sweep.add_argument("--output", default="sweep.parquet", help="the result table (default sweep.parquet)")
+    sweep.add_argument("--series-dir", metavar="DIR", help="also keep each case's time series as DIR/<case>.csv")
+    sweep.add_argument("--series-decimation", type=int, default=10,
+                       help="every n-th recorded row in the saved series (default 10)")
+    _sweep_engine_options(sweep)
+    sweep.set_defaults(run=_sweep)
+
+    oper = commands.add_parser(
+        "operability", help="the sea scenario over full-scale Hs x Tp: heatmaps, operability table, workability",
+        description="Runs the sweep preset (BaseMotion JONSWAP mode with its Froude scale, output targets off) over "
+                    "Hs x Tp x seeds and writes cases.parquet, operability.csv, operability.png and "
+                    "operability.json into --output-dir (docs/sweep.md).")
+    oper.add_argument("ssp", nargs="?", default=str(REPO_SSP / "sea.ssp"), help="default ssp/sea.ssp")
+    oper.add_argument("--hs", default="1:4:1", help="full-scale Hs in m, START:STOP:STEP or A,B,C (default 1:4:1)")
+    oper.add_argument("--tp", default="6:12:2", help="full-scale Tp in s (default 6:12:2)")
+    oper.add_argument("--seeds", default="1-3", help="seeds per cell (default 1-3)")
+    oper.add_argument("--heave-rms-limit", type=float, default=2.0, metavar="MM",
+                      help="residual heave RMS limit in mm (default 2, at --limit-scale)")
+    oper.add_argument("--pitch-rms-limit", type=float, metavar="DEG", help="residual pitch RMS limit in deg "
+                                                                            "(default: none)")
+    oper.add_argument("--alarm-share-limit", type=float, default=0.0, metavar="PERCENT",
+                      help="stroke-alarm share limit, %% of the run (default 0)")
+    oper.add_argument("--limit-scale", choices=("rig", "full"), default="rig",
+                      help="the heave limit is at rig scale (default) or full scale (divided by the Froude scale)")
+    oper.add_argument("--scatter", metavar="CSV", help="your scatter diagram Hs x Tz (default: the shipped IACS "
+                                                       "Rec. 34 North Atlantic table, see its header)")
+    oper.add_argument("--output-dir", default="operability", help="default operability/")
+    oper.set_defaults(series_decimation=10)
+    _sweep_engine_options(oper)
+    oper.set_defaults(run=_operability)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _Parser(prog="dynplat", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -389,6 +546,7 @@ def main(argv: list[str] | None = None) -> int:
 
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
     _add_vessel(commands)
+    _add_sweep(commands)
 
     args = parser.parse_args(argv)
     try:

@@ -22,7 +22,7 @@ LAYERS = [
     (f"{NAME}.scenarios",),
     (f"{NAME}.master",),
     (f"{NAME}.metrics", f"{NAME}.plots", f"{NAME}.summary"),
-    (f"{NAME}.export", f"{NAME}.compliance"),
+    (f"{NAME}.export", f"{NAME}.compliance", f"{NAME}.sweep"),
     (f"{NAME}.cli",),
 ]
 # Bundled into every FMU under another package name (fmu/package.py): relative imports only.

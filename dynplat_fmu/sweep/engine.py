@@ -1,0 +1,273 @@
+"""Running a sweep's cases on Dask: `run_case` is one case, a full co-simulation with the
+product's master; `run_sweep` runs the cases on a `distributed` cluster and records each row as
+it finishes.
+
+pythonfmu embeds one Python interpreter per process, so a worker runs one case at a time:
+processes with one thread each. The SSP travels with each task as bytes (no shared file system
+is assumed); at most two cases per worker thread are submitted at once, so the scheduler holds
+only those copies. A worker that dies (SIGSEGV, killed) is replaced by its nanny; its case is
+submitted once more and, if that worker dies too, recorded as failed. On the embedded cluster
+the scheduler retries nothing itself (allowed-failures 0) and hands a worker one case at a time
+(worker-saturation 1.0), so a death involves only the case that was running; an external
+scheduler's own settings apply on top.
+"""
+from __future__ import annotations
+
+import io
+import logging
+import math
+import os
+import socket
+import sys
+import tempfile
+import time
+import zipfile
+from collections import deque
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import dask
+from distributed import Client, KilledWorker, LocalCluster, as_completed
+
+from ..master import simulate, whole_steps
+from ..metrics import generic, load
+from ..ssp.model import System
+from ..ssp.reader import read_ssp
+from ..summary import summarize
+from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, WALL, WARNINGS, WORKER, ResultTable, case_key, identity
+
+SERIES = "series"        # the row's decimated time series (CSV text), written to the series folder
+RETRIES = 1              # resubmissions of a case whose worker died
+IN_FLIGHT_PER_THREAD = 2
+
+
+def _one_line(error: BaseException) -> str:
+    return f"{type(error).__name__}: {' '.join(str(error).split())}"
+
+
+def _ssp_file(ssp: bytes | str | Path, folder: str) -> Path:
+    if isinstance(ssp, bytes):
+        path = Path(folder) / "system.ssp"
+        path.write_bytes(ssp)
+        return path
+    return Path(ssp)
+
+
+def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None = None, *,
+             step_size: float | None = None, decimation: int = 1, series_decimation: int | None = None,
+             fail_on_alarm: bool = False) -> dict:
+    """One case: the SSP run with `parameters` as overrides, summarised; never raises for the case.
+
+    Parameters
+    ----------
+    ssp : the SSP archive's bytes, or the path of an archive or folder.
+    parameters : {"Instance.variable": value}.
+    stop_time, step_size : s, None for the SSP's.
+    decimation : record every n-th step for the metrics (1: every step, as `dynplat simulate`).
+    series_decimation : also return every n-th recorded row of the result as CSV text (key "series").
+    fail_on_alarm : a run whose summary warns (end stops, saturation, ...) is a failed case.
+
+    Returns
+    -------
+    The row: the parameters, status ("ok" or "failed"), error, warnings, every generic metric of
+    the run summary as "<name> [<unit>]", wall time (s) and worker (host:pid).
+    """
+    started = time.perf_counter()
+    row = {**parameters, STATUS: OK, ERROR: "", WARNINGS: ""}
+    with tempfile.TemporaryDirectory(prefix="dynplat_case_") as folder:
+        try:
+            path = _ssp_file(ssp, folder)
+            output = simulate(path, Path(folder) / "result.csv", stop_time=stop_time, step_size=step_size,
+                              overrides=dict(parameters), decimation=decimation, progress=False)
+            result = load(output)
+            with read_ssp(path, require_fmus=False) as loaded:
+                summary = summarize(result, loaded.system, time.perf_counter() - started, parameters)
+            metrics = {f"{c.name} [{c.unit}]": c.value for c in generic(summary)}
+            row.update(metrics)
+            row[WARNINGS] = "; ".join(summary.warnings)
+            diverged = [name for name, value in metrics.items() if not math.isfinite(value)]
+            if diverged:
+                row[STATUS], row[ERROR] = FAILED, f"diverged: {diverged[0]} is {metrics[diverged[0]]}"
+            elif fail_on_alarm and summary.warnings:
+                row[STATUS], row[ERROR] = FAILED, f"alarm: {summary.warnings[0]}"
+            if series_decimation:
+                lines = output.read_text().splitlines(keepends=True)
+                row[SERIES] = "".join(lines[:1] + lines[1::series_decimation])
+        except Exception as e:  # noqa: BLE001 - any failure of the case is the case's row, not the sweep's end
+            row[STATUS], row[ERROR] = FAILED, _one_line(e)
+    row[WALL] = time.perf_counter() - started
+    row[WORKER] = f"{socket.gethostname()}:{os.getpid()}"
+    return row
+
+
+@contextmanager
+def cluster(workers: int | None = None, scheduler: str | None = None):
+    """A Client of an existing scheduler (`scheduler` address) or of an embedded LocalCluster
+    of `workers` processes (default: one per core) with one thread each."""
+    if scheduler is not None:
+        with Client(scheduler, timeout="30s") as client:
+            yield client
+        return
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": 1.0}):
+        local = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                             dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        with Client(local) as client:
+            yield client
+    finally:
+        local.close()
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did: counts of cases, wall time (s), workers."""
+    cases: int
+    skipped: int
+    ok: int
+    failed: int
+    retried: int
+    wall_time: float
+    workers: int
+    table: Path
+    keys: list[str]          # the keys of the sweep's cases, in their order
+
+    def line(self) -> str:
+        ran = self.ok + self.failed
+        rate = f", {ran / self.wall_time * 3600:.3g} cases/h" if ran and self.wall_time > 0 else ""
+        return (f"{self.cases} cases: {self.ok} ok, {self.failed} failed, {self.retried} retried after a worker "
+                f"died, {self.skipped} already in the table; {self.wall_time:.3g} s on {self.workers} workers"
+                f"{rate}; wrote {self.table}")
+
+
+class _Progress:
+    """A one-line bar with ETA on a terminal (stderr), nothing elsewhere."""
+
+    def __init__(self, total: int, enabled: bool | None = None):
+        self.total, self.started = total, time.perf_counter()
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+
+    def update(self, done: int, failed: int) -> None:
+        if not self.enabled or not self.total:
+            return
+        elapsed = time.perf_counter() - self.started
+        eta = elapsed / done * (self.total - done) if done else math.nan
+        bar = "#" * round(30 * done / self.total)
+        left = f"ETA {eta / 60:.1f} min" if done else "ETA -"
+        sys.stderr.write(f"\r[{bar:<30}] {done}/{self.total} cases, {failed} failed, {left}  ")
+        if done == self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _archive_bytes(ssp: Path) -> bytes:
+    """The archive's bytes; a folder is packed as one (SystemStructure.ssd at its root)."""
+    if ssp.is_file():
+        return ssp.read_bytes()
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
+        for file in sorted(p for p in ssp.rglob("*") if p.is_file()):
+            z.write(file, file.relative_to(ssp).as_posix())
+    return buffer.getvalue()
+
+
+def check_parameters(cases: list[dict], variables: dict[str, set[str]]) -> None:
+    """ValueError naming the first parameter the system does not have."""
+    for name in dict.fromkeys(n for case in cases for n in case):
+        instance, _, variable = name.partition(".")
+        if instance not in variables:
+            raise ValueError(f"the system has no component {instance!r} (parameter {name}); "
+                             f"components: {', '.join(variables)}")
+        if variable not in variables[instance]:
+            raise ValueError(f"{instance} has no variable {variable!r}")
+
+
+def prepare(ssp: str | Path, cases: list[dict], stop_time: float | None = None,
+            step_size: float | None = None) -> tuple[System, dict[str, str]]:
+    """(the system, its FMUs' GUIDs) once the cases' parameters and the time grid are checked:
+    ValueError for a parameter the system lacks, UserInputError for a stop time that is not a
+    whole number of steps."""
+    system, guids, variables = identity(ssp)
+    check_parameters(cases, variables)
+    step = system.step_size if step_size is None else step_size
+    whole_steps((system.stop_time if stop_time is None else stop_time) - system.start_time, step, "stop time",
+                system.start_time)
+    return system, guids
+
+
+def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultTable, *,
+              stop_time: float | None = None, step_size: float | None = None, decimation: int = 1,
+              fail_on_alarm: bool = False, series_dir: str | Path | None = None, series_decimation: int = 10,
+              progress: bool | None = None) -> SweepReport:
+    """Run every case not yet in `table` on the client's cluster, adding each row as it finishes.
+
+    Parameters
+    ----------
+    client : a distributed Client (see `cluster`); its workers need this package installed.
+    ssp : the SSP archive or folder every case runs.
+    cases : [{"Instance.variable": value}]; ValueError for a parameter the system lacks.
+    table : where the rows go; cases whose key it holds already are skipped.
+    stop_time, step_size : s, None for the SSP's; decimation : see `run_case`.
+    fail_on_alarm : a case whose run summary warns is recorded as failed.
+    series_dir : save each case's time series, every `series_decimation`-th recorded row, as
+        <series_dir>/<case key>.csv.
+    progress : the terminal bar (None: when stderr is a terminal).
+    """
+    started = time.perf_counter()
+    ssp = Path(ssp)
+    system, guids = prepare(ssp, cases, stop_time, step_size)
+    experiment = {"stop_time": system.stop_time if stop_time is None else stop_time,
+                  "step_size": system.step_size if step_size is None else step_size, "decimation": decimation}
+    keyed = dict((case_key(case, guids, experiment), case) for case in cases)   # a repeated case runs once
+    done_before = table.keys
+    pending = deque((key, case) for key, case in keyed.items() if key not in done_before)
+    if series_dir is not None:
+        Path(series_dir).mkdir(parents=True, exist_ok=True)
+    data = _archive_bytes(ssp)
+    attempts: dict[str, int] = {}
+    in_flight: dict = {}
+    finished = as_completed()
+    limit = IN_FLIGHT_PER_THREAD * max(1, sum(client.nthreads().values()))
+
+    def submit(key: str, case: dict) -> None:
+        attempts[key] = attempts.get(key, 0) + 1
+        future = client.submit(run_case, data, case, stop_time, step_size=step_size, decimation=decimation,
+                               series_decimation=series_decimation if series_dir is not None else None,
+                               fail_on_alarm=fail_on_alarm, key=f"dynplat-case-{key}-{attempts[key]}", pure=False)
+        in_flight[future] = (key, case)
+        finished.add(future)
+
+    def top_up() -> None:
+        while pending and len(in_flight) < limit:
+            submit(*pending.popleft())
+
+    skipped = len(keyed) - len(pending)
+    bar = _Progress(len(pending), progress)
+    ok = failed = retried = 0
+    top_up()
+    try:
+        for future in finished:
+            key, case = in_flight.pop(future)
+            try:
+                row = future.result()
+            except KilledWorker as e:
+                if attempts[key] <= RETRIES:
+                    retried += 1
+                    submit(key, case)
+                    continue
+                row = {**case, STATUS: FAILED, ERROR: f"the worker died running it, {attempts[key]} times ({e})"}
+            except Exception as e:  # noqa: BLE001 - e.g. a worker without this package: the case's row
+                row = {**case, STATUS: FAILED, ERROR: _one_line(e)}
+            series = row.pop(SERIES, None)
+            if series is not None:
+                (Path(series_dir) / f"{key}.csv").write_text(series)
+            table.add({KEY: key, **row, ATTEMPTS: attempts[key]})
+            ok, failed = ok + (row[STATUS] == OK), failed + (row[STATUS] != OK)
+            bar.update(ok + failed, failed)
+            top_up()
+    finally:
+        for future in in_flight:
+            future.cancel()
+    return SweepReport(len(keyed), skipped, ok, failed, retried,
+                       time.perf_counter() - started, len(client.nthreads()), table.path, list(keyed))

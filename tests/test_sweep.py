@@ -1,0 +1,222 @@
+"""dynplat sweep and operability: the sweep's rows are the single runs' figures bit for bit, a
+failing case and a killed worker do not stop it, --resume runs only what is missing, --scheduler
+works against separate Dask processes, and the operability preset's workability is recomputed
+here from its tables."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.image import imread
+
+from dynplat_fmu.cli import main
+from dynplat_fmu.master import simulate
+from dynplat_fmu.metrics import generic, load
+from dynplat_fmu.scenarios import scenarios
+from dynplat_fmu.ssp.writer import pack_ssp
+from dynplat_fmu.summary import summarize
+from dynplat_fmu.sweep.cases import CaseError, grid, read_sweep_file, values
+from dynplat_fmu.sweep.engine import cluster, run_sweep
+from dynplat_fmu.sweep.store import ResultTable
+
+STOP = 0.2   # s: 300 steps, enough for every figure of the summary
+OFF_TARGETS = {"BaseMotion.heave_significant_amplitude": 0.0, "BaseMotion.pitch_rms": 0.0}   # Hs matters
+CASES = [{**OFF_TARGETS, **case} for case in grid({"BaseMotion.Hs": [2.0, 3.0]}, [1, 2])]
+CALM_WITH_TARGET = {"BaseMotion.Hs": 0.0}   # BaseMotion refuses to scale a calm sea to its heave target
+
+
+@pytest.fixture(scope="module")
+def sea_ssp(built_fmus, tmp_path_factory):
+    return pack_ssp(scenarios()["sea"], built_fmus["Platform"].parent, tmp_path_factory.mktemp("ssp") / "sea.ssp")
+
+
+@pytest.fixture(scope="module")
+def client():
+    """The embedded LocalCluster of two worker processes."""
+    with cluster(2) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def first_sweep(client, sea_ssp, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sweep")
+    table = ResultTable(folder / "table.parquet")
+    report = run_sweep(client, sea_ssp, CASES + [CALM_WITH_TARGET], table, stop_time=STOP,
+                       series_dir=folder / "series", series_decimation=5, progress=False)
+    return folder, report
+
+
+def test_cases_from_ranges_seeds_and_files(tmp_path):
+    assert values("1:2:0.25") == [1.0, 1.25, 1.5, 1.75, 2.0]
+    assert values("6,8") == [6, 8] and values("1:3:1") == [1, 2, 3]
+    assert grid({"A.x": [1, 2]}, [7, 8]) == [{"A.x": 1, "BaseMotion.seed": 7}, {"A.x": 1, "BaseMotion.seed": 8},
+                                             {"A.x": 2, "BaseMotion.seed": 7}, {"A.x": 2, "BaseMotion.seed": 8}]
+    with pytest.raises(CaseError, match="whole number"):
+        values("1:2:0.3")
+    (tmp_path / "s.toml").write_text('stop_time = 1.5\nseeds = "1-2"\n[grid]\n"BaseMotion.Hs" = "1:2:1"\n'
+                                     '[set]\n"BaseMotion.mode" = 2\n')
+    spec = read_sweep_file(tmp_path / "s.toml")
+    assert spec.stop_time == 1.5 and spec.fixed == {"BaseMotion.mode": 2} and len(spec.cases) == 4
+
+
+def test_sweep_rows_are_the_single_runs_and_a_failure_is_recorded(first_sweep, sea_ssp, tmp_path):
+    folder, report = first_sweep
+    assert (report.ok, report.failed, report.retried) == (4, 1, 0)
+    table = pd.read_parquet(folder / "table.parquet")
+    assert len(table) == 5
+    failed = table[table["status"] == "failed"]
+    assert len(failed) == 1 and failed["BaseMotion.Hs"].iloc[0] == 0.0
+    assert "calm sea" in failed["error"].iloc[0]
+    system = scenarios()["sea"]
+    for case in CASES:
+        output = simulate(sea_ssp, tmp_path / "single.csv", stop_time=STOP, overrides=case, progress=False)
+        figures = generic(summarize(load(output), system, None, case))
+        match = table[(table["BaseMotion.Hs"] == case["BaseMotion.Hs"])
+                      & (table["BaseMotion.seed"] == case["BaseMotion.seed"])]
+        assert len(match) == 1 and match["status"].iloc[0] == "ok"
+        row = match.iloc[0]
+        assert figures and all(row[f"{c.name} [{c.unit}]"] == c.value for c in figures)   # bit for bit
+        lines = output.read_text().splitlines(keepends=True)
+        saved = (folder / "series" / f"{row['case']}.csv").read_text()
+        assert saved == "".join(lines[:1] + lines[1::5])
+
+
+def test_resume_runs_only_the_missing_cases(first_sweep, client, sea_ssp, tmp_path, capsys):
+    folder, _ = first_sweep
+    table = tmp_path / "table.parquet"
+    table.write_bytes((folder / "table.parquet").read_bytes())
+    before = pd.read_parquet(table)
+    argv = ["sweep", str(sea_ssp), "--grid", "BaseMotion.Hs=2.0,3.0,4.0", "--seeds", "1-2", "--stop-time", str(STOP),
+            "--set", "BaseMotion.heave_significant_amplitude=0", "--set", "BaseMotion.pitch_rms=0",
+            "--output", str(table), "--scheduler", client.scheduler.address, "--no-progress"]
+    assert main(argv) == 2   # an existing table without --resume
+    assert main(argv + ["--resume"]) == 0
+    assert "2 ok, 0 failed, 0 retried after a worker died, 4 already in the table" in capsys.readouterr().out
+    after = pd.read_parquet(table)
+    assert len(after) == 7 and sorted(after["BaseMotion.Hs"].iloc[5:]) == [4.0, 4.0]
+    pd.testing.assert_frame_equal(after.iloc[:5][before.columns], before)
+
+
+def test_a_killed_worker_is_replaced_and_its_case_retried(client, sea_ssp, tmp_path):
+    pids = client.run(os.getpid)
+    table = ResultTable(tmp_path / "table.parquet")
+    cases = [{**OFF_TARGETS, "BaseMotion.Hs": hs} for hs in (1.5, 2.5)]
+    done = {}
+    sweep = threading.Thread(target=lambda: done.update(report=run_sweep(
+        client, sea_ssp, cases, table, stop_time=1.0, progress=False)))
+    sweep.start()
+    victim = None
+    deadline = time.monotonic() + 300
+    while victim is None and time.monotonic() < deadline:
+        busy = [w for w, keys in client.processing().items() if any("dynplat-case" in str(k) for k in keys)]
+        victim = busy[0] if busy else None
+        time.sleep(0.2)
+    assert victim is not None
+    time.sleep(1.0)   # inside the case, before its result
+    os.kill(pids[victim], signal.SIGKILL)
+    sweep.join(600)
+    report = done["report"]
+    assert (report.ok, report.failed, report.retried) == (2, 0, 1)
+    rows = table.frame()
+    assert sorted(rows["attempts"]) == [1, 2]
+    assert f":{pids[victim]}" not in rows[rows["attempts"] == 2]["worker"].iloc[0]
+    client.wait_for_workers(2, timeout=120)   # the nanny replaced it
+
+
+def test_scheduler_option_with_separate_dask_processes(sea_ssp, tmp_path):
+    scheduler_file = tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "dask"]
+    processes = [subprocess.Popen(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                          "--scheduler-file", str(scheduler_file)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        for _ in range(2):
+            processes.append(subprocess.Popen(dask + ["worker", address, "--nthreads", "1", "--nworkers", "1",
+                                                      "--host", "127.0.0.1", "--no-dashboard"],
+                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        table = tmp_path / "t.parquet"
+        assert main(["sweep", str(sea_ssp), "--grid", "BaseMotion.Hs=2,3", "--stop-time", str(STOP),
+                     "--scheduler", address, "--output", str(table), "--csv", "--no-progress"]) == 0
+        rows = pd.read_parquet(table)
+        assert list(rows["status"]) == ["ok", "ok"] and len(pd.read_csv(tmp_path / "t.csv")) == 2
+        assert not any(w.endswith(f":{os.getpid()}") for w in rows["worker"])   # ran in the Dask workers
+    finally:
+        for p in reversed(processes):
+            p.send_signal(signal.SIGTERM)
+        for p in processes:
+            try:
+                p.wait(30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def _tp_per_tz(gamma):
+    """DNV-RP-C205 (3.5.5): Tz / Tp of JONSWAP as a polynomial in gamma."""
+    return 1 / (0.6673 + 0.05037 * gamma - 0.006230 * gamma ** 2 + 0.0003341 * gamma ** 3)
+
+
+def _workability(cells, scatter_file, limit_mm, ratio):
+    """The scatter diagram's workability on the map, computed from the tables here."""
+    lines = [line.split(",") for line in Path(scatter_file).read_text().splitlines()
+             if line and not line.startswith("#")]
+    tz = [float(v) for v in lines[0][1:]]
+    hs_grid, tp_grid = sorted(set(cells["BaseMotion.Hs"])), sorted(set(cells["BaseMotion.Tp"]))
+    half = (tp_grid[1] - tp_grid[0]) / 2
+    workable = total = 0.0
+    for row in lines[1:]:
+        hs = float(row[0])
+        for t, p in zip(tz, map(float, row[1:])):
+            total += p
+            tp = ratio * t
+            above = [h for h in hs_grid if h >= hs]
+            if not above or not tp_grid[0] - half <= tp <= tp_grid[-1] + half:
+                continue
+            nearest = min(tp_grid, key=lambda g: abs(g - tp))
+            cell = cells[(cells["BaseMotion.Hs"] == above[0]) & (cells["BaseMotion.Tp"] == nearest)]
+            if bool(cell["operable"].iloc[0]):
+                workable += p
+    return 100 * workable / total
+
+
+def test_operability_preset_on_a_tiny_grid(client, sea_ssp, tmp_path, capsys):
+    out = tmp_path / "op"
+    argv = ["operability", str(sea_ssp), "--hs", "1,3", "--tp", "6,10", "--seeds", "1", "--stop-time", str(STOP),
+            "--output-dir", str(out), "--scheduler", client.scheduler.address, "--no-progress"]
+    assert main(argv) == 0
+    cases = pd.read_parquet(out / "cases.parquet")
+    assert len(cases) == 4 and set(cases["status"]) == {"ok"}
+    assert set(cases["BaseMotion.heave_significant_amplitude"]) == {0.0}   # the preset: motion from Hs
+    heave = cases.groupby(["BaseMotion.Hs", "BaseMotion.Tp"])["residual heave RMS [mm]"].max()
+    # the base heave RMS, residual / (1 - attenuation), is linear in Hs at a given Tp and seed
+    base = (cases["residual heave RMS [mm]"] / (1 - cases["heave RMS attenuation 1 - RMS(platform)/RMS(base) [%]"]
+                                                / 100)).groupby([cases["BaseMotion.Hs"], cases["BaseMotion.Tp"]]).max()
+    assert base[(3, 6)] / base[(1, 6)] == pytest.approx(3, rel=1e-9)
+    assert base[(3, 10)] / base[(1, 10)] == pytest.approx(3, rel=1e-9)
+    # a limit between the cells' values, so that the map has both kinds; --resume runs nothing new
+    limit = float(np.mean([heave.min(), heave.max()]))
+    assert main(argv + ["--resume", "--heave-rms-limit", str(limit), "--alarm-share-limit", "100"]) == 0
+    printed = capsys.readouterr().out
+    assert f"residual heave RMS <= {limit:.4g} mm at rig scale" in printed and "0 ok" in printed
+    cells = pd.read_csv(out / "operability.csv")
+    assert list(cells["operable"]) == [bool(heave[(h, t)] <= limit) for h, t in
+                                       zip(cells["BaseMotion.Hs"], cells["BaseMotion.Tp"])]
+    assert 0 < cells["operable"].sum() < 4
+    summary = json.loads((out / "operability.json").read_text())
+    assert summary["Tp_per_Tz"] == pytest.approx(_tp_per_tz(3.3), rel=1e-3)
+    shipped = Path(__file__).parent.parent / "dynplat_fmu" / "sweep" / "iacs_rec34_north_atlantic.csv"
+    assert summary["workability_percent"] == pytest.approx(_workability(cells, shipped, limit, _tp_per_tz(3.3)))
+    image = imread(out / "operability.png")
+    assert image.shape[0] > 300 and image.shape[1] > 600
