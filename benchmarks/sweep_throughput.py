@@ -90,24 +90,26 @@ def main():
     print(f"per case: start-up {one_step:.2f} s (instantiate, initialise, CSV, summary), stepping "
           f"{stepping:.2f} s per simulated s (RTF {stepping:.2f}); a {args.stop_time:g} s case {full:.2f} s, "
           f"start-up {100 * one_step / full:.0f} % of it")
-    throughput = {}
+    throughput, walls = {}, {}
     with tempfile.TemporaryDirectory() as folder:
         for workers in (int(w) for w in args.workers.split(",")):
-            wall = _sweep(args.ssp, cases, args.stop_time, h, workers, folder)
-            throughput[workers] = len(cases) / wall
-            print(f"{workers} worker(s): {wall:.1f} s, {3600 * throughput[workers]:.0f} cases/h, "
-                  f"{len(cases) * args.stop_time / wall:.3f} simulated s per wall s")
-    base = min(throughput)
-    for workers, rate in throughput.items():
-        if workers != base:
-            print(f"parallel efficiency {workers} vs {base} worker(s): "
-                  f"{100 * rate / (throughput[base] * workers / base):.0f} % (target >= 90 %)")
-    per_case = one_step + stepping * MAP_STOP_TIME
-    efficiency = min(1.0, max(rate / (throughput[base] * w / base) for w, rate in throughput.items()))
-    hours = (MAP_CASES * per_case / MAP_WORKERS / efficiency + import_time + first_case) / 3600
-    print(f"estimate: {MAP_CASES} cases of {MAP_STOP_TIME:g} s on {MAP_WORKERS} workers at this machine's "
-          f"per-core speed: {per_case:.0f} s per case, {math.ceil(MAP_CASES / MAP_WORKERS)} rounds, "
-          f"about {hours:.1f} h at {100 * efficiency:.0f} % efficiency")
+            walls[workers] = _sweep(args.ssp, cases, args.stop_time, h, workers, folder)
+            throughput[workers] = len(cases) / walls[workers]
+            print(f"{workers} worker(s): {walls[workers]:.1f} s, {3600 * throughput[workers]:.0f} cases/h, "
+                  f"{len(cases) * args.stop_time / walls[workers]:.3f} simulated s per wall s")
+    base, most = min(throughput), max(throughput)
+    efficiency = throughput[most] / (throughput[base] * most / base)
+    if most != base:
+        print(f"parallel efficiency {most} vs {base} worker(s): {100 * efficiency:.0f} % (target >= 90 %)")
+    # a case in the sweep costs what it cost on one worker: its start-up there plus the stepping
+    overhead = walls[base] * base / len(cases) - stepping * args.stop_time
+    per_case = overhead + stepping * MAP_STOP_TIME
+    rounds = math.ceil(MAP_CASES / MAP_WORKERS)
+    once = import_time + first_case
+    print(f"estimate, {MAP_CASES} cases of {MAP_STOP_TIME:g} s on {MAP_WORKERS} workers at this machine's per-core "
+          f"speed: {per_case:.0f} s per case ({overhead:.1f} s of it start-up and sweep overhead), {rounds} rounds: "
+          f"{(rounds * per_case + once) / 3600:.1f} h on dedicated cores, "
+          f"{(rounds * per_case / efficiency + once) / 3600:.1f} h at the {100 * efficiency:.0f} % efficiency measured here")
 
 
 if __name__ == "__main__":
