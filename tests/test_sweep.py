@@ -121,7 +121,7 @@ def test_a_killed_worker_is_replaced_and_its_case_retried(client, sea_ssp, tmp_p
         victim = busy[0] if busy else None
         time.sleep(0.2)
     assert victim is not None
-    time.sleep(1.0)   # inside the case, before its result
+    time.sleep(0.5)   # inside the case (start-up and 1 s of stepping), before its result
     os.kill(pids[victim], signal.SIGKILL)
     sweep.join(600)
     report = done["report"]

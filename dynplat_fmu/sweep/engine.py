@@ -136,9 +136,10 @@ class SweepReport:
     def line(self) -> str:
         ran = self.ok + self.failed
         rate = f", {ran / self.wall_time * 3600:.3g} cases/h" if ran and self.wall_time > 0 else ""
+        workers = f"{self.workers} worker" + ("s" if self.workers != 1 else "")
         return (f"{self.cases} cases: {self.ok} ok, {self.failed} failed, {self.retried} retried after a worker "
-                f"died, {self.skipped} already in the table; {self.wall_time:.3g} s on {self.workers} workers"
-                f"{rate}; wrote {self.table}")
+                f"died, {self.skipped} already in the table; {self.wall_time:.3g} s on {workers}{rate}; "
+                f"wrote {self.table}")
 
 
 class _Progress:
