@@ -68,6 +68,19 @@ def test_cases_from_ranges_seeds_and_files(tmp_path):
     assert spec.stop_time == 1.5 and spec.fixed == {"BaseMotion.mode": 2} and len(spec.cases) == 4
 
 
+def test_user_mistakes_give_one_line_and_exit_2(sea_ssp, tmp_path, capsys):
+    ssp = str(sea_ssp)
+    for argv in (["sweep", ssp, "--grid", "BaseMotion.Hs=1:4:0.7"], ["sweep", ssp, "--grid", "Nope.Hs=1,2"],
+                 ["sweep", ssp, "--grid", "BaseMotion.Hz=1,2"], ["sweep", ssp, "--seeds", "3-1"],
+                 ["sweep", ssp, "--cases", str(tmp_path / "missing.csv")], ["sweep", str(tmp_path / "missing.ssp")],
+                 ["sweep", ssp, "--stop-time", "0.0001"], ["sweep", ssp, "--seeds", "1", "--cases", "x.csv"],
+                 ["operability", ssp, "--heave-rms-limit", "-1"], ["operability", ssp, "--hs", "1:2"]):
+        assert main(argv + ["--output", str(tmp_path / "t.parquet")] if argv[0] == "sweep" else argv) == 2, argv
+        error = capsys.readouterr().err
+        assert len(error.strip().splitlines()) == 1 and "Traceback" not in error, argv
+    assert not (tmp_path / "t.parquet").exists()
+
+
 def test_sweep_rows_are_the_single_runs_and_a_failure_is_recorded(first_sweep, sea_ssp, tmp_path):
     folder, report = first_sweep
     assert (report.ok, report.failed, report.retried) == (4, 1, 0)
