@@ -8,8 +8,9 @@ Layers, lowest first; a module imports only from its own layer or one below
   ssp/         SSP 1.0 data model, writer and reader
   scenarios    the product's systems (paper figures, sea)
   master/      the co-simulation master
-  metrics, plots   figures and pictures of a result
-  export/, compliance/  OSP files, container FMU, cross-check, README tables; compliance checks
+  metrics, plots, summary   figures, pictures and the run summary of a result
+  export/, compliance/, sweep/   OSP files, container FMU, cross-check, README tables;
+               compliance checks; parameter sweeps on Dask and operability maps
   cli          the `dynplat` command
 """
 __version__ = "0.1.0"

@@ -146,6 +146,9 @@ class _Messages:
 
     def _log(self, env, instance, status, category, message):
         name, text = instance.decode(), message.decode(errors="replace")
+        # The product's FMUs start each message with their instance name for hosts that print the
+        # message alone (fmpy's console); this host names the instance itself.
+        text = text.removeprefix(f"{name}: ")
         if status >= 2:
             self.last[name] = text
         if status == 1 or self.echo:
