@@ -21,12 +21,11 @@ from matplotlib.figure import Figure
 
 from .fmi.registry import FMU_CLASSES, slave_class
 from .ssp.model import System
+from .summary import settled_from
 
 MOTION = ("fig10", "fig11", "fig13", "fig14", "fig15", "fig16", "sea")
 IDENTIFICATION = ("fig12", "fig17")
 GENERIC_PANELS = 8          # at most this many columns drawn for a result of no known layout
-RESIDUAL_SETTLE = 0.1       # of the run: the residual window starts this long after the last switch-on
-RESIDUAL_SETTLE_MIN = 1.5   # s
 
 
 @dataclass(frozen=True)
@@ -87,13 +86,6 @@ def true_mass_and_inertia(system: System, t: np.ndarray) -> tuple[np.ndarray, np
     return _platform_value(system, "M_P") + m_l, _platform_value(system, "J_P") + m_l * d ** 2
 
 
-def residual_start(system: System, t0: float, t1: float) -> float:
-    """Start (s) of the residual window: a settling time after the last switch-on, within the run."""
-    switches = [t for t, _ in switching_instants(system) if t < t1]
-    start = max([t0, *switches]) + max(RESIDUAL_SETTLE_MIN, RESIDUAL_SETTLE * (t1 - t0))
-    return start if start < t1 else t0
-
-
 def _mark_switches(ax, system: System, t0: float, t1: float, label: bool) -> None:
     marks = [(t, text) for t, text in switching_instants(system) if t0 < t < t1]
     for t, _ in marks:
@@ -124,7 +116,7 @@ def _motion_row(fig, gs, row: int, tag: str, quantity, result, system) -> None:
     _tag(ax, tag, f"{title}, {platform.symbol}")
     _mark_switches(ax, system, t0, t1, label=row == 0)
     ax.grid(True, lw=0.3)
-    start = residual_start(system, t0, t1)
+    start = settled_from(system, t0, t1)
     keep = t >= start
     zoom = fig.add_subplot(gs[row, 1])
     zoom.plot(t[keep], result[platform.column][keep] * platform.scale, color="C0", lw=0.9,

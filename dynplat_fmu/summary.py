@@ -7,8 +7,10 @@ vessel behind an adapter is read as the Platform sees it. Without a system the c
 `Platform.*` and `BaseMotion.*` (else `VesselAdapter.*`) are read. Whatever the result does
 not hold, the summary names as unknown instead of guessing.
 
-Shares are fractions of the recorded samples; RMS values are about zero (x and theta are
-measured from the desired mean position, y and phi from the base's datum) over the whole run.
+Shares are fractions of the recorded samples of the whole run; RMS values are about zero (x and
+theta are measured from the desired mean position, y and phi from the base's datum) over the
+settled window (`settled_from`: after the last switch-on, so that a start-up transient does not
+pass for a residual). The warnings look at the whole run.
 """
 from __future__ import annotations
 
@@ -27,6 +29,8 @@ GEOMETRY = ("R", "a", "h", "stroke", "V_max")    # the Platform parameters the s
 ESTIMATES = {"y": "y_est", "y_dot": "y_dot_est", "phi": "phi_est", "phi_dot": "phi_dot_est"}
 SATURATION_SHARE = 0.01   # amplifier at its limit for more than 1 % of the run: a warning
 SHIP_PITCH_MAX = 0.35     # rad (20 deg): no ship pitches more; larger values are degrees read as rad
+SETTLE_SHARE = 0.1        # of the run: the settled window starts this long after the last switch-on
+SETTLE_MIN = 1.5          # s, and at least this long
 FULL_SCALE_RATIO = 4.0    # base heave p-p at least 4 full strokes: a full-scale motion, not a sign slip
 SCALE_DOC = "docs/vendor_vessel.md"
 
@@ -55,6 +59,7 @@ class RunSummary:
     stroke_alarm_first: float | None = None  # s, first instant on an end stop
     end_stops: dict = field(default_factory=dict)    # actuator -> {"share", "first"} (only those that hit)
     saturation_share: dict = field(default_factory=dict)   # actuator -> share at +-V_max
+    settled_from: float | None = None        # s: residual, attenuation and estimator error are over [settled_from, end]
     heave: Channel = field(default_factory=Channel)
     pitch: Channel = field(default_factory=Channel)
     estimator_rms_error: dict = field(default_factory=dict)  # y, y_dot, phi, phi_dot -> RMS(estimate - truth)
@@ -87,11 +92,11 @@ class RunSummary:
             if c.attenuation is not None:
                 parts.append(f"RMS attenuation {_pct(c.attenuation)}")
             if parts:
-                out.append(f"{label}: " + "; ".join(parts))
+                out.append(f"{label} from {self.settled_from:.4g} s: " + "; ".join(parts))
         if self.estimator_rms_error:
             units = {"y": _mm, "y_dot": lambda v: f"{v * 1e3:.3g} mm/s", "phi": _deg,
                      "phi_dot": lambda v: f"{math.degrees(v):.3g} deg/s"}
-            out.append("base estimator RMS error: " + ", ".join(
+            out.append(f"base estimator RMS error from {self.settled_from:.4g} s: " + ", ".join(
                 f"{k} {units[k](v)}" for k, v in self.estimator_rms_error.items()))
         out += [f"cannot tell: {u}" for u in self.unknown]
         out += [f"WARNING: {w}" for w in self.warnings]
@@ -187,26 +192,42 @@ def summarize(result: dict[str, np.ndarray], system=None, wall_time: float | Non
         else:
             unknown.append(f"amplifier saturation of actuator {k} ({column} is not recorded)")
     base = {port: _base_signal(result, system, name, port, unknown) for port in ESTIMATES}
+    out.settled_from = settled_from(system, float(t[0]), float(t[-1]))
+    settled = t >= out.settled_from
     for channel, platform, port in ((out.heave, "x", "y"), (out.pitch, "theta", "phi")):
         column = f"{name}.{platform}"
         if column in result:
-            channel.residual_rms = _rms(result[column])
-            channel.residual_peak = float(np.max(np.abs(result[column])))
-            channel.residual_peak_to_peak = float(np.ptp(result[column]))
+            residual = result[column][settled]
+            channel.residual_rms = _rms(residual)
+            channel.residual_peak = float(np.max(np.abs(residual)))
+            channel.residual_peak_to_peak = float(np.ptp(residual))
         else:
             unknown.append(f"the platform's {platform} ({column} is not recorded)")
         if base[port] is not None:
-            channel.base_rms = _rms(base[port])
-            channel.base_peak_to_peak = float(np.ptp(base[port]))
+            channel.base_rms = _rms(base[port][settled])
+            channel.base_peak_to_peak = float(np.ptp(base[port][settled]))
             if channel.residual_rms is not None and channel.base_rms > 0:
                 channel.attenuation = 1 - channel.residual_rms / channel.base_rms
     estimator = _estimator_name(system)
     for truth, estimate in ESTIMATES.items():
         column = f"{estimator}.{estimate}"
         if column in result and base[truth] is not None:
-            out.estimator_rms_error[truth] = _rms(result[column] - base[truth])
+            out.estimator_rms_error[truth] = _rms((result[column] - base[truth])[settled])
     out.warnings = _warnings(out, base)
     return out
+
+
+def settled_from(system, t0: float, t1: float) -> float:
+    """Start (s) of the settled window of a run over [t0, t1]: max(SETTLE_MIN, SETTLE_SHARE of the
+    run) after the last block switch-on (a t_on binding) or scenario event inside the run; t0
+    when that leaves nothing, or when `system` is None."""
+    if system is None:
+        return t0
+    switches = [float(p.value) for c in system.components for p in c.parameters
+                if p.name == "t_on" and t0 < float(p.value) < t1]
+    switches += [float(e.time) for e in system.events if t0 < e.time < t1]
+    start = max([t0, *switches]) + max(SETTLE_MIN, SETTLE_SHARE * (t1 - t0))
+    return start if start < t1 else t0
 
 
 def _estimator_name(system) -> str:
@@ -245,7 +266,7 @@ def _warnings(s: RunSummary, base: dict) -> list[str]:
     """Plain words for what is physically off."""
     stroke = f"±{_mm(s.stroke)}"
     out = []
-    heave_pp = s.heave.base_peak_to_peak
+    heave_pp = float(np.ptp(base["y"])) if base["y"] is not None else None
     too_large = heave_pp is not None and heave_pp > 2 * s.stroke
     if s.stroke_alarm_share:
         who = (" and ".join(f"actuator {k} {_pct(v['share'])} from {v['first']:.4g} s" for k, v in s.end_stops.items())

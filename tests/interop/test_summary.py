@@ -97,7 +97,9 @@ def test_base_traced_through_the_connections_with_their_transformation_and_bindi
               "Deck.x": np.zeros_like(t), "Deck.theta": np.zeros_like(t)}
     s = summarize(result, system)
     assert s.stroke == 0.1
-    assert s.pitch.base_rms == pytest.approx(2.0 * np.sqrt(np.mean(np.sin(6 * t) ** 2)))   # 2 deg read as 2 rad
+    assert s.settled_from == 1.5   # no switch-on: 1.5 s (more than 10 % of the 2 s run) after the start
+    settled = t >= 1.5
+    assert s.pitch.base_rms == pytest.approx(2.0 * np.sqrt(np.mean(np.sin(6 * t[settled]) ** 2)))   # 2 deg read as 2 rad
     assert s.heave.attenuation == 1.0
     assert [w for w in s.warnings if "pitch in degrees?" in w], s.warnings
     assert summarize(result, system, overrides={"Deck.stroke": "0.2"}).stroke == 0.2
