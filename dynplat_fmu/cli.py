@@ -1,4 +1,4 @@
-# One file over 400 lines: every subcommand's parser and handler, so the command reads in one place.
+# Over 400 lines: every subcommand's parser and handler, so the command reads in one place.
 """The `dynplat` command line. User mistakes (and a result that cannot be written) print one
 line and exit 2, never a traceback, and so does a parameter or start value an FMU refuses
 while the system is set up; a simulation an FMU refused later prints one line naming

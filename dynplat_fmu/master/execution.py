@@ -1,3 +1,4 @@
+# Over 400 lines: instances, initialisation and the signal store share one per-step data layout that the fast path and the algorithms index.
 """The execution: FMU instances of a system, their initialisation and the time loop.
 
 Borrowed from libcosim: an *execution* owns the instances and the clock, an *algorithm*

@@ -1,3 +1,4 @@
+# Over 400 lines: the SSD, the SSV sets, the units and the annotations the reader parses back, kept beside each other so the two stay inverse.
 """Write a `System` as SSP 1.0: SystemStructure.ssd, one SSV parameter set per component, archive.
 
 The SSD carries, besides the standard content, four annotations (ssc:Annotation, which

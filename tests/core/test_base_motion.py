@@ -1,3 +1,4 @@
+# Over 400 lines: one group of first-principles checks per motion source and the vessel adapter, as core/base_motion.py holds them.
 """Base-motion sources and the vendor-vessel adapter, checked from first principles."""
 import copy
 import math

@@ -1,3 +1,4 @@
+# Over 400 lines: five estimation methods, each against its analytic sinusoid and its own error bounds.
 """BaseEstimator against analytic sinusoids (paper §4.2, eq. 21-24).
 
 Bounds asserted (errors are max |estimate − truth| over one cycle, relative to the

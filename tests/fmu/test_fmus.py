@@ -1,3 +1,4 @@
+# Over 400 lines: every built FMU through the FMI C API, one group per part of the interface (validity, ports, glue, state, errors, isolation).
 """The built FMUs through the FMI C API: validity, declared interface, glue, state, errors, isolation."""
 import dataclasses
 import math

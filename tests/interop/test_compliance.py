@@ -1,3 +1,4 @@
+# Over 400 lines: one test per compliance check that it passes on the product's FMUs and one that it fails on a broken FMU.
 """`dynplat validate` (dynplat_fmu.compliance): every check passes on the product's FMUs and
 a packed scenario, and the checks can fail on deliberately broken FMUs."""
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# Over 400 lines: writer and reader tested as one round trip, with the foreign files and errors each side must handle.
 """SSP 1.0 writer and reader: schema validity, exact round trip, foreign files, errors, fmpy."""
 import math
 import os
