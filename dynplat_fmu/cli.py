@@ -3,7 +3,7 @@ line and exit 2, never a traceback, and so does a parameter or start value an FM
 while the system is set up; a simulation an FMU refused later prints one line naming
 instance, variable and time and exits 1; SIGINT or SIGTERM during a run prints one line and
 exits 128 + the signal number (130, 143). A run that does not complete leaves an earlier
-result file as it was and keeps its rows in <name>.partial.csv. After a run `simulate` prints
+result file as it was and keeps its rows in <name>.partial.<ext>. After a run `simulate` prints
 a summary (end stops, saturation, attenuation, warnings in plain words); with --fail-on-alarm
 a run whose summary warns exits 3. `metrics` exits 1 when a criterion fails, `compare` when a
 variable differs beyond the tolerance."""
@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 from .compliance import main as validate_main
@@ -23,7 +22,9 @@ from .export.readme_tables import update_readme
 from .fmi.registry import FMU_CLASSES
 from .fmu.environment import python_environment
 from .fmu.package import build_fmu
-from .master import Interrupted, SimulationError, UserInputError, simulate, whole_steps
+from .api import simulate
+from .master import DEFAULT_OUTPUT_INTERVAL, Interrupted, SimulationError, UserInputError
+from .master.result import PARQUET, side_file
 from .metrics import REFERENCE_OF, compare, evaluate, generic, load
 from .plots import plot
 from .scenarios import scenarios
@@ -31,6 +32,7 @@ from .ssp.reader import read_ssp
 from .ssp.vessel import HEAVE_SIGNS, ORIENTATIONS, PITCH_SIGNS, SIGNALS, SwapOptions, parse_mapping, swap_vessel
 from .ssp.writer import SspError, pack_ssp, write_sources
 from .summary import summarize
+
 REPO_SSP = Path("ssp")
 
 
@@ -104,32 +106,23 @@ def _simulate(args) -> None:
     if not ssp.exists():
         raise UserError(f"no such SSP archive or folder: {ssp}")
     output = Path(args.output_file or f"{ssp.stem if ssp.suffix == '.ssp' else ssp.name}_result.csv")
-    step = args.step_size
-    decimation = args.decimation
-    if args.output_interval is not None:
-        if step is None:
-            with read_ssp(ssp, require_fmus=False) as loaded:
-                step = loaded.system.step_size
-        decimation = whole_steps(args.output_interval, step, "output interval")
     summary_json = Path(args.summary_json) if args.summary_json else None
     if summary_json is not None and (summary_json.is_dir() or not summary_json.resolve().parent.is_dir()):
         raise UserError(f"--summary-json {summary_json}: not a file in an existing folder")
-    overrides = _parse_sets(args.set)
-    started = time.perf_counter()
-    simulate(ssp, output, stop_time=args.stop_time, step_size=args.step_size, overrides=overrides,
-             algorithm=args.algorithm, record=args.record, decimation=decimation,
-             progress=not args.no_progress, real_time=args.real_time)
-    wall = time.perf_counter() - started
-    print(f"wrote {output}")
-    system = _scenario_of(ssp)
-    summary = summarize(load(output), system, wall, overrides)
-    print("\n".join(summary.lines()))
+    parameters = _parse_sets(args.set)
+    result = simulate(ssp, stop_time=args.stop_time, step_size=args.step_size, parameters=parameters,
+                      output_interval=args.output_interval, decimation=1 if args.every_step else args.decimation,
+                      record=args.record, output_file=output, algorithm=args.algorithm,
+                      progress=not args.no_progress, real_time=args.real_time)
+    print(f"wrote {output}" + ("" if output.suffix.lower() == PARQUET or not side_file(output).exists()
+                               else f" and its parameters {side_file(output)}"))
+    print("\n".join(result.summary.lines()))
     if summary_json is not None:
-        summary_json.write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+        summary_json.write_text(json.dumps(result.summary.to_dict(), indent=2) + "\n")
         print(f"wrote {summary_json}")
     if args.show_plot or args.plot_file:
-        _plot_result(output, system, args.plot_file, args.show_plot)
-    if args.fail_on_alarm and summary.warnings:
+        _plot_result(result, result.system, args.plot_file, args.show_plot)
+    if args.fail_on_alarm and result.summary.warnings:
         raise SystemExit(3)
 
 
@@ -138,8 +131,8 @@ def _scenario_of(ssp: Path):
         return loaded.system
 
 
-def _plot_result(result: Path, system, plot_file, show):
-    plot(load(result), system, Path(plot_file) if plot_file else None, show)
+def _plot_result(result, system, plot_file, show):
+    plot(result, system, Path(plot_file) if plot_file else None, show)
     if plot_file:
         print(f"wrote {plot_file}")
 
@@ -235,7 +228,7 @@ def _plot(args) -> None:
         raise UserError(f"unknown scenario {args.scenario!r}; see 'dynplat scenarios'")
     if not Path(args.result).is_file():
         raise UserError(f"no such result file: {args.result}")
-    _plot_result(Path(args.result), scenarios()[args.scenario], args.output or f"{args.scenario}.png", False)
+    _plot_result(load(args.result), scenarios()[args.scenario], args.output or f"{args.scenario}.png", False)
 
 
 def _validate(args) -> None:
@@ -333,11 +326,16 @@ def main(argv: list[str] | None = None) -> int:
     sim.add_argument("--step-size", type=float, help="communication step in s (default: the SSP's, 1/1500)")
     sim.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter or input")
     sim.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    sim.add_argument("--output-file", help="result CSV (default: <system>_result.csv)")
+    sim.add_argument("--output-file", help="result file: .parquet for Parquet, else fmpy's CSV with "
+                                           "<name>.parameters.json beside it (default: <system>_result.csv)")
     sim.add_argument("--record", nargs="+", metavar="INSTANCE.VAR", help="variables to record (default: all outputs)")
     record_every = sim.add_mutually_exclusive_group()
-    record_every.add_argument("--decimation", type=int, default=1, help="record every n-th step")
-    record_every.add_argument("--output-interval", type=float, help="record interval in s (a whole number of steps)")
+    record_every.add_argument("--output-interval", type=float, metavar="S",
+                              help=f"record interval in s (default {DEFAULT_OUTPUT_INTERVAL * 1e3:g} ms: every "
+                                   f"3rd step of 1/1500 s); a whole number of steps, refused otherwise (fmpy's "
+                                   f"--output-interval takes any value)")
+    record_every.add_argument("--decimation", type=int, metavar="N", help="record every n-th step")
+    record_every.add_argument("--every-step", action="store_true", help="record every step")
     sim.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
                      help="pace the run against the wall clock")
     sim.add_argument("--no-progress", action="store_true")

@@ -18,6 +18,7 @@ from .core.block_parts import HatParameters
 from .core.equilibrium import MODE_ACTIVE_FORCE, MODE_EQUILIBRIUM_POINT, steady_heave_drift
 from .core.kinematics import jacobian
 from .core.parameters import PlatformParameters
+from .master.result import PARQUET
 from .scenarios import RIG_HAT_ERRORS, RIG_PLATFORM_ACCEL_OFFSET
 from .summary import RunSummary
 BASE_OMEGA = 6.0                          # rad/s, the paper's base frequency
@@ -51,7 +52,17 @@ def info(name: str, value: float, unit: str) -> Criterion:
 
 
 def load(path: str | Path) -> dict[str, np.ndarray]:
-    """A result CSV (fmpy's format) as {column: array}; ValueError when it is not one or has no rows."""
+    """A result file as {column: float array}: fmpy's CSV, or Parquet by the extension .parquet;
+    ValueError when it is not one or has no rows."""
+    if Path(path).suffix.lower() == PARQUET:
+        import pyarrow.parquet as pq   # a heavy import, for Parquet results only
+        try:
+            table = pq.read_table(path)
+        except Exception as e:  # pyarrow's errors for a file that is not Parquet
+            raise ValueError(f"{path}: not a Parquet result ({e})") from None
+        if "time" not in table.column_names or not table.num_rows:
+            raise ValueError(f"{path}: not a result with a 'time' column and rows")
+        return {name: table.column(name).to_numpy().astype(float) for name in table.column_names}
     with open(path, newline="") as f:
         header = next(csv.reader(f), [])
         if "time" not in header:

@@ -161,7 +161,7 @@ def test_output_places_that_cannot_be_written(archives, tmp_path):
 def test_a_full_disk_keeps_the_earlier_result(archives, tmp_path):
     """The file-size limit (RLIMIT_FSIZE, EFBIG) stands in for a full disk: writes past 1 MB
     fail, as on a full file system (ENOSPC, /dev/full above). The FMUs' largest file is
-    below the limit, the run's CSV (all outputs, 2 s) above."""
+    below the limit, the run's CSV (all outputs at every step, 2 s) above."""
     result = tmp_path / "r.csv"
     result.write_bytes(OLD)
 
@@ -170,7 +170,7 @@ def test_a_full_disk_keeps_the_earlier_result(archives, tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
 
     out = cli("simulate", archives["loop"], "--output-file", result, "--stop-time", "2", "--no-progress",
-              preexec_fn=limit)
+              "--every-step", preexec_fn=limit)
     assert_one_line(out, 2, "cannot write the result .*r.csv: File too large; the rows written before are in "
                             ".*r.partial.csv")
     assert result.read_bytes() == OLD
@@ -179,9 +179,10 @@ def test_a_full_disk_keeps_the_earlier_result(archives, tmp_path):
 
 
 def start_long_run(archive, result):
-    """A run of 20 s simulated, returned once its temporary file beside `result` holds rows."""
+    """A run of 20 s simulated, every step recorded, returned once its temporary file beside
+    `result` holds rows."""
     run = subprocess.Popen([sys.executable, "-m", "dynplat_fmu.cli", "simulate", str(archive), "--output-file",
-                            str(result), "--stop-time", "20", "--no-progress"],
+                            str(result), "--stop-time", "20", "--no-progress", "--every-step"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and run.poll() is None:
@@ -207,7 +208,7 @@ def test_sigint_stops_with_one_line_and_keeps_the_rows(archives, tmp_path):
     rows = (tmp_path / "r.partial.csv").read_text().splitlines()
     t_end = float(re.search(r"at t = (\S+) s", lines[0]).group(1))
     assert float(rows[-1].split(",")[0]) == pytest.approx(t_end, abs=1e-6)  # every step computed is kept
-    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.partial.csv"]
+    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.partial.csv", "r.partial.parameters.json"]
 
 
 def test_sigkill_leaves_the_earlier_result(archives, tmp_path):
@@ -222,5 +223,5 @@ def test_sigkill_leaves_the_earlier_result(archives, tmp_path):
     assert extractions
     # the next run to the same place removes the killed run's leftovers
     assert cli("simulate", archives["loop"], "--output-file", result, *SHORT).returncode == 0
-    assert sorted(os.listdir(tmp_path)) == ["r.csv"] and result.read_bytes() != OLD
+    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.parameters.json"] and result.read_bytes() != OLD
     assert not any(p.exists() for p in extractions)

@@ -15,7 +15,6 @@ from dynplat_fmu.cli import main
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.export.container import ContainerError, build_container
 from dynplat_fmu.master import simulate
-from dynplat_fmu.metrics import load
 from dynplat_fmu.scenarios import BASE, scenarios
 from dynplat_fmu.ssp.writer import pack_ssp
 
@@ -49,8 +48,8 @@ def reference(fmu_dir, tmp_path_factory):
     """The master's fig10 run, Jacobi, with OVERRIDES set as `dynplat simulate --set` sets them."""
     tmp = tmp_path_factory.mktemp("reference")
     ssp = pack_ssp(scenarios()["fig10"], fmu_dir, tmp / "fig10.ssp")
-    return load(simulate(ssp, tmp / "r.csv", stop_time=T, algorithm="jacobi", progress=False,
-                         record=COLUMNS, overrides=OVERRIDES))
+    return simulate(ssp, stop_time=T, algorithm="jacobi", progress=False, decimation=1, record=COLUMNS,
+                    parameters=OVERRIDES)
 
 
 def _config(fmu):

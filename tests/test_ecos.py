@@ -36,7 +36,6 @@ if _probe.returncode != 0:
                 allow_module_level=True)
 
 from dynplat_fmu.master import simulate  # noqa: E402
-from dynplat_fmu.metrics import load  # noqa: E402
 from dynplat_fmu.scenarios import scenarios  # noqa: E402
 from dynplat_fmu.ssp.writer import pack_ssp  # noqa: E402
 
@@ -147,8 +146,8 @@ def _compare(tmp_path, archive, stop_time, signals):
     time, _, ecos = run_ecos(tmp_path, "bindings", archive, steps, signals)
     # Ecos's clock adds up h: after 30 000 steps it is 1.4e-11 s off k h (harmless, see the tolerance)
     assert np.max(np.abs(time - np.arange(1, steps + 1) * H)) < 1e-9
-    master = load(simulate(archive, tmp_path / "master.csv", stop_time=stop_time, algorithm="jacobi",
-                           record=signals, progress=False))
+    master = simulate(archive, stop_time=stop_time, algorithm="jacobi", record=signals, decimation=1,
+                      progress=False)
     assert len(master["time"]) == steps + 1
     return {s: (ecos[:, j], master[s][1:]) for j, s in enumerate(signals)}
 

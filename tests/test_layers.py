@@ -12,7 +12,8 @@ import dynplat_fmu
 PACKAGE = Path(dynplat_fmu.__file__).parent
 NAME = PACKAGE.name
 
-# Lowest first. The package's __init__ (its version) sits below everything.
+# Lowest first. The package's __init__ (its version) sits below everything; it reaches the api
+# only through importlib on first use of dynplat_fmu.simulate (PEP 562).
 LAYERS = [
     (NAME,),
     (f"{NAME}.core",),
@@ -22,6 +23,7 @@ LAYERS = [
     (f"{NAME}.scenarios",),
     (f"{NAME}.master",),
     (f"{NAME}.metrics", f"{NAME}.plots", f"{NAME}.summary"),
+    (f"{NAME}.api",),
     (f"{NAME}.export", f"{NAME}.compliance"),
     (f"{NAME}.cli",),
 ]

@@ -17,7 +17,6 @@ from dynplat_fmu.export.osp import (OSP_MD_NS, OSP_SS_NS, QUANTITY, variable_gro
                                    write_osp_model_descriptions, write_osp_system_structure)
 from dynplat_fmu.fmi.registry import FMU_CLASSES, slave_class  # noqa: E402
 from dynplat_fmu.master import simulate  # noqa: E402
-from dynplat_fmu.metrics import load  # noqa: E402
 from dynplat_fmu.scenarios import scenarios  # noqa: E402
 from dynplat_fmu.ssp.writer import pack_ssp  # noqa: E402
 
@@ -71,9 +70,7 @@ def fmu_dir(built_fmus, tmp_path_factory):
 
 
 def master_run(tmp_path, archive, stop_time, signals):
-    csv = simulate(archive, tmp_path / "master.csv", stop_time=stop_time, algorithm="jacobi", record=signals,
-                   progress=False)
-    return load(csv)
+    return simulate(archive, stop_time=stop_time, algorithm="jacobi", record=signals, decimation=1, progress=False)
 
 
 def expected_mismatch(result, signal, steps, switch_times=()):
@@ -142,8 +139,8 @@ def compare_same_grid(tmp_path, fmu_dir, scenario, stop_time, signals):
     archive = pack_ssp(system, fmu_dir, tmp_path / f"{scenario}.ssp")
     steps = round(stop_time / H)
     time_ns, values = run_libcosim(tmp_path, "ssp", archive, steps, signals)
-    master = load(simulate(archive, tmp_path / "master.csv", stop_time=steps * H_NS * 1e-9, step_size=H_NS * 1e-9,
-                           algorithm="jacobi", record=signals, progress=False))
+    master = simulate(archive, stop_time=steps * H_NS * 1e-9, step_size=H_NS * 1e-9, algorithm="jacobi",
+                      record=signals, decimation=1, progress=False)
     assert len(master["time"]) == steps + 1
     np.testing.assert_allclose(master["time"][1:], time_ns * 1e-9, rtol=0, atol=1e-15)
     report = {}

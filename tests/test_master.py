@@ -44,7 +44,7 @@ def loop_ssp(built_fmus, tmp_path_factory):
 
 
 def test_time_grid_is_exact(loop_ssp, tmp_path):
-    result = load(simulate(loop_ssp, tmp_path / "r.csv", progress=False))
+    result = simulate(loop_ssp, progress=False, decimation=1)
     k = np.arange(len(result["time"]))
     assert len(k) == 301
     np.testing.assert_array_equal(result["time"], k * H)  # t_k = t0 + k h, no summed drift
@@ -54,8 +54,8 @@ def test_time_grid_is_exact(loop_ssp, tmp_path):
 def test_algorithm_delays_and_linear_transformation(loop_ssp, tmp_path, algorithm, delay):
     """The voltage the Platform applies over [t_k, t_k+1) is GAIN y + OFFSET of the base at
     t_k under Gauss-Seidel and at t_k-1 under Jacobi (one connection, one step)."""
-    result = load(simulate(loop_ssp, tmp_path / "r.csv", algorithm=algorithm, progress=False,
-                           record=["BaseMotion.y", "Platform.V1_applied", "ControlSum.V1"]))
+    result = simulate(loop_ssp, algorithm=algorithm, progress=False, decimation=1,
+                      record=["BaseMotion.y", "Platform.V1_applied", "ControlSum.V1"])
     t = result["time"]
     applied = result["Platform.V1_applied"][1:]           # row k+1 holds the voltage of step k
     base_at = 0.01 * np.sin(6 * (t[:-1] - delay * H))    # y(t_k - delay h)
@@ -63,7 +63,7 @@ def test_algorithm_delays_and_linear_transformation(loop_ssp, tmp_path, algorith
 
 
 def test_initial_values_are_propagated(loop_ssp, tmp_path):
-    result = load(simulate(loop_ssp, tmp_path / "r.csv", progress=False, stop_time=10 * H))
+    result = simulate(loop_ssp, progress=False, stop_time=10 * H)
     assert result["ControlSum.V1"][0] == pytest.approx(OFFSET)  # from y(0) = 0 through the transformation
     assert result["BaseMotion.y_dot"][0] == pytest.approx(0.06)
 
@@ -72,8 +72,8 @@ def test_unpacked_folder_gives_the_same_result(loop_ssp, tmp_path):
     folder = tmp_path / "unpacked"
     with zipfile.ZipFile(loop_ssp) as z:
         z.extractall(folder)
-    a = load(simulate(loop_ssp, tmp_path / "a.csv", progress=False))
-    b = load(simulate(folder, tmp_path / "b.csv", progress=False))
+    a = simulate(loop_ssp, progress=False)
+    b = simulate(folder, progress=False)
     for name in a:
         np.testing.assert_array_equal(a[name], b[name])
 
@@ -81,16 +81,16 @@ def test_unpacked_folder_gives_the_same_result(loop_ssp, tmp_path):
 def test_override_changes_the_physics(loop_ssp, tmp_path):
     """With V1 = V2 = 0 and the base still, the sink speed is proportional to the mass."""
     def sink(mass):
-        result = load(simulate(loop_ssp, tmp_path / f"{mass}.csv", progress=False, stop_time=0.1,
-                               overrides={"Platform.M_P": mass, "ControlSum.enabled": "false",
+        result = simulate(loop_ssp, progress=False, stop_time=0.1,
+                          parameters={"Platform.M_P": mass, "ControlSum.enabled": "false",
                                           "BaseMotion.heave_amplitude": 0, "BaseMotion.pitch_amplitude": 0},
-                               record=["Platform.x_dot"]))
+                          record=["Platform.x_dot"])
         return result["Platform.x_dot"][-1]
     assert sink(18.2784) / sink(9.1392) == pytest.approx(2.0, rel=1e-3)
 
 
 def test_decimation_and_chosen_columns(loop_ssp, tmp_path):
-    path = simulate(loop_ssp, tmp_path / "r.csv", progress=False, decimation=30, record=["Platform.x"])
+    path = simulate(loop_ssp, tmp_path / "r.csv", progress=False, decimation=30, record=["Platform.x"]).output_file
     header = path.read_text().splitlines()[0]
     assert header == '"time","Platform.x"'
     assert len(load(path)["time"]) == 11
@@ -101,14 +101,14 @@ def test_decimation_and_chosen_columns(loop_ssp, tmp_path):
                                                 ({"Platform.x": 1.0}, "output")])
 def test_bad_overrides_are_refused_before_running(loop_ssp, tmp_path, overrides, message):
     with pytest.raises(UserInputError, match=message):
-        simulate(loop_ssp, tmp_path / "r.csv", overrides=overrides, progress=False)
+        simulate(loop_ssp, tmp_path / "r.csv", parameters=overrides, progress=False)
 
 
 def test_failure_names_instance_variable_and_time_and_keeps_rows(built_fmus, tmp_path):
     system = loop_system(events=[Event(0.1, "Platform.payload_mass", -1.0)])
     ssp = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "bad.ssp")
     with pytest.raises(SimulationError) as failure:
-        simulate(ssp, tmp_path / "r.csv", progress=False)
+        simulate(ssp, tmp_path / "r.csv", progress=False, decimation=1)
     error = failure.value
     assert (error.instance, error.variable) == ("Platform", "payload_mass")
     assert error.time == pytest.approx(0.1, abs=H)
@@ -121,8 +121,8 @@ def test_failure_names_instance_variable_and_time_and_keeps_rows(built_fmus, tmp
 def test_event_applies_at_its_time(built_fmus, loop_ssp, tmp_path):
     system = loop_system(events=[Event(0.1, "Platform.F_L", 50.0)])
     ssp = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "event.ssp")
-    with_event = load(simulate(ssp, tmp_path / "a.csv", progress=False, record=["Platform.x_ddot"]))
-    without = load(simulate(loop_ssp, tmp_path / "b.csv", progress=False, record=["Platform.x_ddot"]))
+    with_event = simulate(ssp, progress=False, decimation=1, record=["Platform.x_ddot"])
+    without = simulate(loop_ssp, progress=False, decimation=1, record=["Platform.x_ddot"])
     t = with_event["time"]
     changed = with_event["Platform.x_ddot"] != without["Platform.x_ddot"]
     assert not changed[t < 0.1 + H / 2].any()   # the step starting at 0.1 s is the first with the force
@@ -167,11 +167,11 @@ def test_a_mass_in_grams_is_converted_to_the_fmus_kilograms(built_fmus, tmp_path
     heavy = mass_archive(built_fmus, tmp_path, "9139.2", "kg")
     runs = {}
     for name, archive, mass in (("grams", grams, None), ("kg", heavy, None), ("SI", heavy, 9.1392)):
-        runs[name] = load(simulate(archive, tmp_path / f"{name}.csv", stop_time=0.05, progress=False,
-                                   overrides={"ControlSum.enabled": "false", "BaseMotion.heave_amplitude": 0,
+        runs[name] = simulate(archive, stop_time=0.05, progress=False,
+                              parameters={"ControlSum.enabled": "false", "BaseMotion.heave_amplitude": 0,
                                               "BaseMotion.pitch_amplitude": 0,
                                               **({"Platform.M_P": mass} if mass else {})},
-                                   record=["Platform.x_dot"]))["Platform.x_dot"]
+                              record=["Platform.x_dot"])["Platform.x_dot"]
     np.testing.assert_allclose(runs["grams"], runs["SI"], rtol=1e-12, atol=0)
     assert runs["kg"][-1] < 10 * runs["SI"][-1] < 0
 
@@ -202,8 +202,7 @@ def test_connections_between_different_quantities(built_fmus, tmp_path):
             archive = rewritten(archive, tmp_path / "suppressed.ssp", "SystemStructure.ssd", lambda b: b.replace(
                 b'startConnector="y" endElement="Platform" endConnector="phi"',
                 b'startConnector="y" endElement="Platform" endConnector="phi" suppressUnitConversion="true"'))
-        return load(simulate(archive, tmp_path / "r.csv", stop_time=0.02, progress=False,
-                             record=["BaseMotion.y", "Platform.alpha1"]))
+        return simulate(archive, stop_time=0.02, progress=False, record=["BaseMotion.y", "Platform.alpha1"])
     with pytest.raises(UserInputError, match=r"BaseMotion\.y -> Platform\.phi: the units 'm' \(m\) and 'rad'"):
         run()
     assert np.isfinite(run(LinearTransformation(0.5, 0.0))["Platform.alpha1"]).all()
@@ -213,7 +212,7 @@ def test_connections_between_different_quantities(built_fmus, tmp_path):
 # ---- the result file: replaced only by a complete run -------------------------------------------------
 def test_a_failed_run_leaves_the_earlier_result_and_keeps_its_rows(built_fmus, loop_ssp, tmp_path):
     result = tmp_path / "r.csv"
-    good = simulate(loop_ssp, result, stop_time=0.02, progress=False).read_bytes()
+    good = simulate(loop_ssp, result, stop_time=0.02, progress=False).output_file.read_bytes()
     system = loop_system(events=[Event(0.01, "Platform.payload_mass", -1.0)])
     bad = pack_ssp(system, built_fmus["Platform"].parent, tmp_path / "bad.ssp")
     with pytest.raises(SimulationError) as failure:
@@ -221,9 +220,10 @@ def test_a_failed_run_leaves_the_earlier_result_and_keeps_its_rows(built_fmus, l
     assert result.read_bytes() == good
     partial = load(failure.value.partial)["time"]
     assert failure.value.partial.name == "r.partial.csv" and partial[-1] == pytest.approx(0.01, abs=H)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ssp", "r.csv", "r.partial.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ssp", "r.csv", "r.parameters.json", "r.partial.csv",
+                                                          "r.partial.parameters.json"]
     # a complete run replaces the file; the same run gives the same bytes
-    assert simulate(loop_ssp, result, stop_time=0.02, progress=False).read_bytes() == good
+    assert simulate(loop_ssp, result, stop_time=0.02, progress=False).output_file.read_bytes() == good
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -241,7 +241,7 @@ def test_runs_off_the_time_grid_are_refused(loop_ssp, tmp_path, kwargs, message)
 
 def test_a_whole_number_of_steps_ends_on_the_stop_time(loop_ssp, tmp_path):
     """0.06 s at 0.03 s: two steps, the last row at the stop time (to the grid's rounding)."""
-    t = load(simulate(loop_ssp, tmp_path / "r.csv", stop_time=0.06, step_size=0.03, progress=False))["time"]
+    t = simulate(loop_ssp, stop_time=0.06, step_size=0.03, progress=False)["time"]
     assert len(t) == 3 and t[-1] == pytest.approx(0.06, abs=1e-15)
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from dynplat_fmu.master import simulate
-from dynplat_fmu.metrics import evaluate, load
+from dynplat_fmu.metrics import evaluate
 from dynplat_fmu.scenarios import scenarios
 from dynplat_fmu.ssp.reader import validate_ssp
 from dynplat_fmu.ssp.writer import pack_ssp, write_sources
@@ -29,8 +29,7 @@ def results(archives, tmp_path_factory):
 
     def get(name):
         if name not in cache:
-            path = simulate(archives[name], root / f"{name}.csv", decimation=6, progress=False)
-            cache[name] = load(path)
+            cache[name] = simulate(archives[name], decimation=6, progress=False)
         return cache[name]
     return get
 
@@ -110,9 +109,7 @@ def test_sea_attenuates_heave_and_pitch_by_90_percent(archives, tmp_path):
     import numpy as np
     columns = ["BaseMotion.y", "BaseMotion.phi", "Platform.x", "Platform.theta", "BaseEstimator.y_est",
                "BaseEstimator.phi_est"]
-    path = simulate(archives["sea"], tmp_path / "sea.csv", stop_time=90.0, record=columns, decimation=6,
-                    progress=False)
-    r = load(path)
+    r = simulate(archives["sea"], stop_time=90.0, record=columns, decimation=6, progress=False)
     keep = r["time"] >= 45.0
 
     def rms(x):

@@ -25,7 +25,6 @@ import numpy as np
 import pytest
 
 from dynplat_fmu.master import simulate
-from dynplat_fmu.metrics import load
 from dynplat_fmu.scenarios import component, scenarios
 from dynplat_fmu.ssp.model import Component, Connection, Connector, Parameter, System
 from dynplat_fmu.ssp.reader import validate_ssp
@@ -128,15 +127,14 @@ def runs(built_fmus, vendor_fmu, tmp_path_factory):
     shutil.copy(vendor_fmu, fmu_dir / "Vessel.fmu")
     record = ["Platform.x", "Platform.theta", "Platform.stroke_alarm", "BaseEstimator.omega_est"]
     ssp = pack_ssp(scenarios()["fig16"], fmu_dir, work / "fig16.ssp")
-    results = {"nominal": load(simulate(ssp, work / "nominal.csv", stop_time=STOP, decimation=3, progress=False,
-                                        record=record + ["BaseMotion.y", "BaseMotion.phi"]))}
+    results = {"nominal": simulate(ssp, stop_time=STOP, decimation=3, progress=False,
+                                   record=record + ["BaseMotion.y", "BaseMotion.phi"])}
     for key, rate, parameters in ((10.0, 10.0, {}), (50.0, 50.0, {}), ("10 Hz fast", 10.0, FAST_CLEAN)):
         name = str(key).replace(" ", "_")
         ssp = pack_ssp(vendor_system(1.0 / rate, **parameters), fmu_dir, work / f"fig16_vendor_{name}.ssp")
         assert validate_ssp(ssp) == []      # still a schema-valid SSP 1.0 archive
-        results[key] = load(simulate(ssp, work / f"vendor_{name}.csv", stop_time=STOP, decimation=3,
-                                     progress=False, record=record + ["VesselAdapter.y", "VesselAdapter.phi",
-                                                                      "Vessel.down"]))
+        results[key] = simulate(ssp, stop_time=STOP, decimation=3, progress=False,
+                                record=record + ["VesselAdapter.y", "VesselAdapter.phi", "Vessel.down"])
     return results
 
 

@@ -2,7 +2,8 @@
 
 execution.py  instances, initialisation, the signal store, FMI calls
 algorithm.py  Gauss-Seidel (default) and Jacobi steps, the stepping order
-observers.py  CSV recording, progress display, real-time pacing
+observers.py  recording in memory, progress display, real-time pacing
+result.py     the Result and its file (CSV or Parquet), replaced only by a complete run
 manipulators.py  scenario events
 """
 from __future__ import annotations
@@ -12,17 +13,20 @@ import math
 import numbers
 import signal
 import threading
+import time
 from pathlib import Path
 
 from ..ssp.reader import read_ssp
 from .algorithm import GaussSeidel, Jacobi, stepping_order
 from .execution import Execution, SimulationError, UserInputError
 from .manipulators import EventSchedule
-from .observers import CsvRecorder, Progress, RealTimePacer
+from .observers import Progress, RealTimePacer, Recorder
+from .result import Result, ResultFile
 
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
+DEFAULT_OUTPUT_INTERVAL = 2e-3  # s: resolves the platform's dynamics (its 1/1500 s step: every 3rd)
 MAX_STEPS = 2 ** 53  # beyond it t0 + k h no longer has a distinct double for every k
-__all__ = ["simulate", "whole_steps", "SimulationError", "UserInputError", "Interrupted", "ALGORITHMS"]
+__all__ = ["simulate", "Result", "recording_steps", "whole_steps", "DEFAULT_OUTPUT_INTERVAL", "SimulationError", "UserInputError", "Interrupted", "ALGORITHMS"]
 
 
 class Interrupted(Exception):
@@ -89,28 +93,43 @@ class _StopRequests:
             signal.signal(signum, handler)
 
 
-def simulate(ssp: str | Path, output_file: str | Path = "result.csv", *, stop_time: float | None = None,
-             step_size: float | None = None, overrides: dict | None = None, algorithm: str = "gauss-seidel",
-             record: list[str] | None = None, decimation: int = 1, progress: bool = True,
-             real_time: float | None = None, echo_log: bool = False) -> Path:
-    """Run a system and write its result CSV; returns the CSV path.
+def recording_steps(step: float, output_interval: float | None = None, decimation: int | None = None) -> int:
+    """The steps between recorded rows: `decimation`, or `output_interval` s as whole steps of
+    `step` s (UserInputError otherwise; unlike fmpy, which moves an interval off the grid), or
+    by default as many whole steps as fit in DEFAULT_OUTPUT_INTERVAL (at least one)."""
+    if output_interval is not None and decimation is not None:
+        raise UserInputError("give an output interval or a decimation, not both")
+    if output_interval is not None:
+        return whole_steps(output_interval, step, "output interval")
+    if decimation is not None:
+        if isinstance(decimation, bool) or not isinstance(decimation, numbers.Integral) or decimation < 1:
+            raise UserInputError(f"decimation must be a whole number >= 1, not {decimation!r}")
+        return decimation
+    return max(1, math.floor(DEFAULT_OUTPUT_INTERVAL / step + 1e-6))
+
+
+def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_time: float | None = None,
+             step_size: float | None = None, parameters: dict | None = None, algorithm: str = "gauss-seidel",
+             record: list[str] | None = None, output_interval: float | None = None, decimation: int | None = None,
+             progress: bool = True, real_time: float | None = None, echo_log: bool = False) -> Result:
+    """Run a system; returns its Result (the recorded signals in memory) and, given
+    `output_file`, writes them there (.parquet: Parquet, else fmpy's CSV; see result.py).
 
     The time grid is t_k = t_0 + k h for k = 0 ... N, and t_stop - t_0 must be N whole steps
     (UserInputError otherwise: the run neither passes the stop time nor stops short of it).
-    The CSV holds `record` (default: every connected output) at every `decimation`-th step.
-    It replaces `output_file` only when the run completes; a run that fails (SimulationError,
-    naming the instance, variable and time), is interrupted (Interrupted) or cannot write
-    (UserInputError) leaves an earlier file as it was and keeps its rows in
-    <stem>.partial.csv, named by the exception's `partial` or its message.
+    The result holds `record` (default: every connected output) every `output_interval` s or
+    every `decimation`-th step (see `recording_steps`; default 2 ms); `parameters`
+    {"Instance.variable": value} override the SSV bindings. The file replaces `output_file`
+    only when the run completes; a run that fails (SimulationError, naming the instance,
+    variable and time), is interrupted (Interrupted) or cannot write (UserInputError) leaves
+    an earlier file as it was and keeps its rows in <stem>.partial<suffix>, named by the
+    exception's `partial` or its message.
     """
+    started = time.perf_counter()
     if algorithm not in ALGORITHMS:
         raise UserInputError(f"unknown algorithm {algorithm!r}; choose {' or '.join(ALGORITHMS)}")
     if real_time is not None and not (isinstance(real_time, numbers.Real) and 0 < real_time < math.inf):
         raise UserInputError(f"the real-time factor must be a positive finite number, not {real_time!r}")
-    try:
-        recorder = CsvRecorder(Path(output_file), decimation)
-    except ValueError as e:
-        raise UserInputError(str(e)) from None
     with read_ssp(ssp) as loaded, _StopRequests() as stop_requests:
         system = loaded.system
         if stop_time is not None or step_size is not None:
@@ -119,33 +138,48 @@ def simulate(ssp: str | Path, output_file: str | Path = "result.csv", *, stop_ti
             loaded.system = system
         t0, h = system.start_time, system.step_size
         steps = whole_steps(_seconds(system.stop_time, "stop time") - t0, h, "stop time", t0)
+        file = ResultFile(Path(output_file)) if output_file is not None else None
+        recorder = Recorder(steps, recording_steps(h, output_interval, decimation), file)
+
+        def result(execution) -> Result:
+            times, signals = recorder.columns()
+            return Result(system, times, signals, dict(execution.start_values), recorder.decimation, algorithm,
+                          time.perf_counter() - started, file and file.path)
+
         try:
-            recorder.open()
+            if file is not None:
+                file.open()
         except OSError as e:
             raise UserInputError(f"cannot write the result {output_file}: {e.strerror or e}") from None
         try:
-            execution = Execution(loaded, overrides, record, echo_log)
+            execution = Execution(loaded, parameters, record, echo_log)
         except BaseException:
-            recorder.abandon()
+            if file is not None:
+                file.keep_partial(None)
             raise
         try:
             _run(execution, recorder, algorithm, steps, progress, real_time, stop_requests)
+            done = result(execution)
+            if file is not None:
+                file.commit(done)
         except (SimulationError, Interrupted) as e:
-            e.partial = recorder.abandon()
+            e.partial = file and file.keep_partial(result(execution))
             raise
         except OSError as e:  # the result cannot be written: a full disk, a lost mount
-            partial = recorder.abandon()
+            partial = file and file.keep_partial(result(execution))
             kept = f"; the rows written before are in {partial}" if partial else ""
             raise UserInputError(f"cannot write the result {output_file}: {e.strerror or e}{kept}") from None
         except BaseException:
-            recorder.abandon()
+            if file is not None:
+                file.keep_partial(result(execution))
             raise
         finally:
             execution.close()
-    return Path(output_file)
+    done.wall_time = time.perf_counter() - started
+    return done
 
 
-def _run(execution: Execution, recorder: CsvRecorder, algorithm: str, steps: int, progress: bool,
+def _run(execution: Execution, recorder: Recorder, algorithm: str, steps: int, progress: bool,
          real_time: float | None, stop_requests: _StopRequests) -> None:
     system, instances = execution.system, execution.instances
     order = stepping_order(system, {n for n, i in instances.items() if i.end_sampled},

@@ -1,106 +1,66 @@
 """Observers: see every communication step, change nothing (libcosim's observer role)."""
 from __future__ import annotations
 
-import errno
-import glob
-import numbers
-import os
-import secrets
 import sys
 import time as _time
-from pathlib import Path
 
-from .execution import process_gone
+import numpy as np
+
+from ..ssp.model import BOOLEAN, INTEGER, REAL, STRING
+
+DTYPES = {REAL: np.float64, INTEGER: np.int64, BOOLEAN: np.bool_, STRING: object}
 
 
-class CsvRecorder:
-    """Streams the recorded variables to a CSV in fmpy's format (quoted header, `time`
-    first, one row per recorded step).
-
-    The rows go to a temporary file beside `path`, which replaces `path` (os.replace) only
-    when the run completes: a failed, interrupted or killed run leaves an earlier result
-    untouched. A failed run's rows are kept as `partial` (<stem>.partial<suffix>); the
-    temporary file of a killed run goes with the next run to the same path. A `path` that
-    exists and is not a regular file (/dev/null, a pipe) is written directly.
+class Recorder:
+    """Keeps the recorded variables in memory at every `decimation`-th communication step
+    (the first and last always), in arrays allocated for the whole run: a recorded step
+    costs one row read and one array assignment.
 
     Args:
-        path: the CSV file.
-        decimation: record every n-th communication step (the first and last always).
+        steps: the run's number of communication steps.
+        decimation: record every n-th step (a whole number >= 1).
+        file: a result.ResultFile that takes each row as it is recorded, or None.
     """
 
-    def __init__(self, path: Path, decimation: int = 1):
-        if isinstance(decimation, bool) or not isinstance(decimation, numbers.Integral) or decimation < 1:
-            raise ValueError(f"decimation must be a whole number >= 1, not {decimation!r}")
-        self.path, self.decimation = Path(path), decimation
-        self.partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
-        self._file = None
-        self._temporary: Path | None = None
-        self._kept: Path | None = None
+    def __init__(self, steps: int, decimation: int, file=None):
+        self.decimation, self.file = decimation, file
+        self.capacity = steps // decimation + 1 + (steps % decimation > 0)
         self.rows = 0
-
-    def open(self) -> None:
-        """Create the temporary file (OSError when the place cannot be written)."""
-        if self.path.is_dir():
-            raise IsADirectoryError(errno.EISDIR, "is a folder", str(self.path))
-        if self.path.exists() and not self.path.is_file():
-            self._file = open(self.path, "w", buffering=1 << 16)
-            return
-        existing = next(p for p in self.path.parents if p.exists())
-        if not existing.is_dir():
-            raise NotADirectoryError(errno.ENOTDIR, f"{existing} is not a folder", str(self.path))
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for stale in self.path.parent.glob(f".{glob.escape(self.path.name)}.*.tmp"):  # of killed runs
-            pid = stale.name[len(self.path.name) + 2:].partition(".")[0]
-            if pid.isdigit() and process_gone(int(pid)):
-                stale.unlink(missing_ok=True)
-        self._temporary = self.path.with_name(f".{self.path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-        self._file = open(self._temporary, "x", buffering=1 << 16)
+        self.names: list[str] = []
 
     def start(self, execution):
-        self._file.write(",".join(f'"{n}"' for n in ["time", *execution.recorded]) + "\n")
+        self.names = list(execution.recorded)
+        self.types = [execution.variable(n)[1].type for n in self.names]
+        numeric = STRING not in self.types  # Integers and Booleans are exact in a double
+        self._time = np.empty(self.capacity)
+        self._data = np.empty((self.capacity, len(self.names)), dtype=float if numeric else object)
+        if self.file is not None:
+            self.file.header(self.names)
         self.record(execution)
 
     def record(self, execution):
-        self._file.write(",".join(map(repr, [execution.time, *execution.row()])) + "\n")
+        row = execution.row()
+        self._time[self.rows] = execution.time
+        self._data[self.rows] = row
         self.rows += 1
+        if self.file is not None:
+            self.file.row(execution.time, row)
 
     def step_finished(self, execution):
         if execution.step_index % self.decimation == 0:
             self.record(execution)
 
     def finish(self, execution, completed: bool):
-        """Completed: the last row, then the file replaces `path` (OSError if it cannot be
-        written). Not completed: see `abandon`."""
-        if not completed:
-            self.abandon()
-            return
-        if execution.step_index % self.decimation:
+        if completed and execution.step_index % self.decimation:
             self.record(execution)
-        self._file.close()
-        if self._temporary is not None:
-            os.replace(self._temporary, self.path)
-            self._temporary = None
 
-    def abandon(self) -> Path | None:
-        """Close without touching `path`; the rows written so far move to `partial`, which is
-        returned (None when there are none; the same answer when called again). Never raises:
-        it runs while another error is being reported."""
-        if self._file is not None and not self._file.closed:
-            try:
-                self._file.close()
-            except OSError:
-                pass  # a full disk: keep what reached the file
-        if self._temporary is not None:
-            temporary, self._temporary = self._temporary, None
-            try:
-                if self.rows:
-                    os.replace(temporary, self.partial)
-                    self._kept = self.partial
-                else:
-                    temporary.unlink()
-            except OSError:
-                pass
-        return self._kept
+    def columns(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(time, {name: values}) of the rows recorded so far, each column of its FMI type."""
+        if not self.rows:
+            return np.empty(0), {}
+        data = self._data[:self.rows]
+        return self._time[:self.rows].copy(), {
+            name: data[:, j].astype(DTYPES[type_]) for j, (name, type_) in enumerate(zip(self.names, self.types))}
 
 
 class Progress:

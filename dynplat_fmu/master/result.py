@@ -1,0 +1,220 @@
+"""A run's result in memory (`Result`) and its file: fmpy's CSV with a JSON side file, or Parquet.
+
+The file format follows the file's extension: `.parquet` is Parquet (pyarrow), anything else
+fmpy's CSV (quoted header, `time` first, floats as repr: exact; rows streamed as recorded). The run's metadata (system,
+experiment, recording interval, product version and the parameters given to the FMUs) goes
+into the Parquet schema's metadata under the key `dynplat_fmu`, and beside a CSV into
+<stem>.parameters.json, since fmpy.util.read_csv takes a first comment line for the header.
+"""
+from __future__ import annotations
+
+import dataclasses
+import errno
+import glob
+import json
+import os
+import secrets
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .execution import process_gone
+
+METADATA_KEY = "dynplat_fmu"   # Parquet schema metadata key of the run's metadata (JSON)
+PARQUET = ".parquet"
+
+
+@dataclasses.dataclass(eq=False)
+class Result(Mapping):
+    """The recorded signals of one run and what it ran with; a mapping {column: array} with
+    "time" first, as metrics.load reads a result file.
+
+    Attributes
+    ----------
+    system : ssp.model.System
+        The system that ran (its experiment as run: stop time and step size applied).
+    time : ndarray
+        Recorded instants t_0 + k h, s.
+    signals : {"Instance.variable": ndarray}
+        The recorded variables at `time`, in recording order: float64 for Reals, int64 for
+        Integers, bool for Booleans, object for Strings.
+    parameters : {"Instance.variable": value}
+        The values given to the FMUs before initialisation: the SSV bindings (in the FMU
+        variable's unit) updated by the caller's overrides.
+    decimation : int
+        Recorded every `decimation`-th step (and the last).
+    algorithm : str
+        "gauss-seidel" or "jacobi".
+    wall_time : float
+        s the run took, start-up and result file included.
+    output_file : Path or None
+        The result file written, or None.
+    """
+
+    system: object
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    parameters: dict[str, object]
+    decimation: int
+    algorithm: str
+    wall_time: float
+    output_file: Path | None = None
+
+    @property
+    def step_size(self) -> float:
+        """The communication step, s."""
+        return self.system.step_size
+
+    @property
+    def output_interval(self) -> float:
+        """The recording interval, s (decimation steps)."""
+        return self.decimation * self.system.step_size
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.time
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"{name!r} is not recorded; recorded: {', '.join(self.signals)}") from None
+
+    def __iter__(self) -> Iterator[str]:
+        yield "time"
+        yield from self.signals
+
+    def __len__(self) -> int:
+        return 1 + len(self.signals)
+
+    def metadata(self) -> dict:
+        """The run's metadata as written beside or into the result file (JSON types)."""
+        s = self.system
+        return {"product": f"dynplat-fmu {__version__}", "system": s.name, "start_time": s.start_time,
+                "stop_time": s.stop_time, "step_size": s.step_size, "decimation": self.decimation,
+                "output_interval": self.output_interval, "algorithm": self.algorithm,
+                "parameters": self.parameters}
+
+    def to_pandas(self):
+        """The signals as a pandas DataFrame, a "time" column first (pandas is an optional
+        dependency: pip install dynplat-fmu[pandas])."""
+        import pandas as pd   # optional: only this method needs it
+        return pd.DataFrame({name: self[name] for name in self})
+
+
+def side_file(path: Path) -> Path:
+    """Where a CSV's metadata goes: <stem>.parameters.json beside it."""
+    return path.with_name(f"{path.stem}.parameters.json")
+
+
+def _write_parquet(result: Result, path: Path) -> None:
+    import pyarrow as pa   # a heavy import, for Parquet runs only
+    import pyarrow.parquet as pq
+    table = pa.table({name: result[name] for name in result})
+    table = table.replace_schema_metadata({METADATA_KEY: json.dumps(result.metadata())})
+    pq.write_table(table, path)
+
+
+class ResultFile:
+    """A result file that is replaced only when the run completes.
+
+    `open` creates a temporary file beside `path` (so that a place that cannot be written is
+    refused before the run). A CSV's rows stream into it as they are recorded (`header`,
+    `row`); a Parquet file is written by `commit`. `commit` then replaces `path` with it
+    (os.replace; the CSV's side file first). A failed or interrupted run leaves an earlier
+    result untouched; `keep_partial` moves its rows to <stem>.partial<suffix>. The temporary
+    file of a killed run goes with the next run to the same path. A `path` that exists and is
+    not a regular file (/dev/null, a pipe) is written directly, without a side file.
+    """
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.parquet = self.path.suffix.lower() == PARQUET
+        self.partial = self.path.with_name(f"{self.path.stem}.partial{self.path.suffix}")
+        self._file = None         # the CSV being written
+        self._temporary: Path | None = None
+        self._kept: Path | None = None
+
+    def open(self) -> None:
+        """Create the temporary file (OSError when the place cannot be written)."""
+        if self.path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, "is a folder", str(self.path))
+        if self.path.exists() and not self.path.is_file():
+            if not self.parquet:
+                self._file = open(self.path, "w", buffering=1 << 16)
+            return
+        existing = next(p for p in self.path.parents if p.exists())
+        if not existing.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, f"{existing} is not a folder", str(self.path))
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for stale in self.path.parent.glob(f".{glob.escape(self.path.name)}.*.tmp"):  # of killed runs
+            pid = stale.name[len(self.path.name) + 2:].partition(".")[0]
+            if pid.isdigit() and process_gone(int(pid)):
+                stale.unlink(missing_ok=True)
+        self._temporary = self._temporary_for(self.path)
+        self._file = open(self._temporary, "x", buffering=1 << 16)
+        if self.parquet:
+            self._file.close()
+            self._file = None
+
+    @staticmethod
+    def _temporary_for(path: Path) -> Path:
+        return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+    def header(self, names: list[str]) -> None:
+        """The CSV's header line: "time", then `names`."""
+        if self._file is not None:
+            self._file.write(",".join(f'"{n}"' for n in ["time", *names]) + "\n")
+
+    def row(self, time: float, values: list) -> None:
+        """One CSV row (repr: the exact doubles)."""
+        if self._file is not None:
+            self._file.write(",".join(map(repr, [time, *values])) + "\n")
+
+    def _write_side(self, result: Result, target: Path) -> None:
+        """A CSV's metadata beside `target` (replaced as a whole)."""
+        side = side_file(target)
+        temporary = self._temporary_for(side)
+        try:
+            temporary.write_text(json.dumps(result.metadata(), indent=1) + "\n")
+            os.replace(temporary, side)
+        finally:
+            temporary.unlink(missing_ok=True)
+
+    def commit(self, result: Result) -> None:
+        """Complete the file and put it at `path` (OSError if it cannot be written)."""
+        if self._file is not None:
+            self._file.close()
+        if self.parquet:
+            _write_parquet(result, self._temporary or self.path)
+        if self._temporary is not None:
+            if not self.parquet:
+                self._write_side(result, self.path)
+            os.replace(self._temporary, self.path)
+            self._temporary = None
+
+    def keep_partial(self, result: Result | None) -> Path | None:
+        """Close without touching `path`; the rows so far (a CSV's, or those of `result` for
+        Parquet) go to `partial`, which is returned (None when there are none; the same answer
+        when called again). Never raises: it runs while another error is being reported."""
+        if self._file is not None and not self._file.closed:
+            try:
+                self._file.close()
+            except OSError:
+                pass  # a full disk: keep what reached the file
+        if self._temporary is not None:
+            temporary, self._temporary = self._temporary, None
+            rows = result is not None and len(result.time) > 0
+            try:
+                if rows and self.parquet:
+                    _write_parquet(result, temporary)
+                if rows:
+                    os.replace(temporary, self.partial)
+                    self._kept = self.partial
+                    if not self.parquet:
+                        self._write_side(result, self.partial)
+            except (OSError, ValueError):
+                pass  # a full disk: keep what reached it
+            finally:
+                temporary.unlink(missing_ok=True)
+        return self._kept
