@@ -12,7 +12,7 @@ from .summary import RunSummary, summarize
 __all__ = ["simulate", "Result"]
 
 
-@dataclasses.dataclass(eq=False)
+@dataclasses.dataclass(eq=False, repr=False)
 class Result(master.Result):
     """A run's master.Result (signals, parameters, system, step, wall time; a mapping
     {column: array}) with its summary and figures.

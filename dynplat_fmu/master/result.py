@@ -20,13 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..ssp.model import System
 from .execution import process_gone
 
 METADATA_KEY = "dynplat_fmu"   # Parquet schema metadata key of the run's metadata (JSON)
 PARQUET = ".parquet"
 
 
-@dataclasses.dataclass(eq=False)
+@dataclasses.dataclass(eq=False, repr=False)
 class Result(Mapping):
     """The recorded signals of one run and what it ran with; a mapping {column: array} with
     "time" first, as metrics.load reads a result file.
@@ -53,7 +54,7 @@ class Result(Mapping):
         The result file written, or None.
     """
 
-    system: object
+    system: System
     time: np.ndarray
     signals: dict[str, np.ndarray]
     parameters: dict[str, object]
@@ -86,6 +87,10 @@ class Result(Mapping):
 
     def __len__(self) -> int:
         return 1 + len(self.signals)
+
+    def __repr__(self) -> str:
+        return (f"<{type(self).__name__} of {self.system.name}: {len(self.time)} rows of {len(self.signals)} signals, "
+                f"every {self.output_interval:.6g} s>")
 
     def metadata(self) -> dict:
         """The run's metadata as written beside or into the result file (JSON types)."""
