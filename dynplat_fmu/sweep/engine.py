@@ -78,9 +78,9 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
     with tempfile.TemporaryDirectory(prefix="dynplat_case_") as folder:
         try:
             path = _ssp_file(ssp, folder)
-            output = simulate(path, Path(folder) / "result.csv", stop_time=stop_time, step_size=step_size,
-                              overrides=dict(parameters), decimation=decimation, progress=False)
-            result = load(output)
+            output = Path(folder) / "result.csv"
+            result = simulate(path, output, stop_time=stop_time, step_size=step_size, parameters=dict(parameters),
+                              decimation=decimation, progress=False)
             with read_ssp(path, require_fmus=False) as loaded:
                 summary = summarize(result, loaded.system, time.perf_counter() - started, parameters)
             metrics = {f"{c.name} [{c.unit}]": c.value for c in generic(summary)}

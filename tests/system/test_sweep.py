@@ -91,7 +91,8 @@ def test_sweep_rows_are_the_single_runs_and_a_failure_is_recorded(first_sweep, s
     assert "calm sea" in failed["error"].iloc[0]
     system = scenarios()["sea"]
     for case in CASES:
-        output = simulate(sea_ssp, tmp_path / "single.csv", stop_time=STOP, overrides=case, progress=False)
+        output = simulate(sea_ssp, tmp_path / "single.csv", stop_time=STOP, parameters=case, decimation=1,
+                          progress=False).output_file
         figures = generic(summarize(load(output), system, None, case))
         match = table[(table["BaseMotion.Hs"] == case["BaseMotion.Hs"])
                       & (table["BaseMotion.seed"] == case["BaseMotion.seed"])]
