@@ -26,6 +26,7 @@ from dynplat_fmu.ssp.writer import pack_ssp
 from dynplat_fmu.summary import summarize
 from dynplat_fmu.sweep.cases import CaseError, grid, read_sweep_file, values
 from dynplat_fmu.sweep.engine import cluster, run_sweep
+from dynplat_fmu.sweep import operability
 from dynplat_fmu.sweep.store import ResultTable
 
 STOP = 0.2   # s: 300 steps, enough for every figure of the summary
@@ -230,7 +231,7 @@ def test_operability_preset_on_a_tiny_grid(client, sea_ssp, tmp_path, capsys):
     assert 0 < cells["operable"].sum() < 4
     summary = json.loads((out / "operability.json").read_text())
     assert summary["Tp_per_Tz"] == pytest.approx(_tp_per_tz(3.3), rel=1e-3)
-    shipped = Path(__file__).parent.parent / "dynplat_fmu" / "sweep" / "iacs_rec34_north_atlantic.csv"
+    shipped = Path(operability.__file__).with_name(operability.SCATTER)   # the installed package's data
     assert summary["workability_percent"] == pytest.approx(_workability(cells, shipped, limit, _tp_per_tz(3.3)))
     image = imread(out / "operability.png")
     assert image.shape[0] > 300 and image.shape[1] > 600
