@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from .fmi.registry import FMU_CLASSES, slave_class
 from .ssp.model import System
-from .summary import settled_from
+from .summary import platform_name, platform_parameters, settled_from
 
 MOTION = ("fig10", "fig11", "fig13", "fig14", "fig15", "fig16", "sea")
 IDENTIFICATION = ("fig12", "fig17")
@@ -65,15 +65,6 @@ def switching_instants(system: System) -> list[tuple[float, str]]:
     return [(t, ", ".join(labels)) for t, labels in sorted(marks.items())]
 
 
-def _platform_value(system: System, name: str) -> float:
-    for c in system.components:
-        if c.name == "Platform":
-            for p in c.parameters:
-                if p.name == name:
-                    return float(p.value)
-    return float(next(p.start for p in slave_class("Platform").ports() if p.name == name))
-
-
 def true_mass_and_inertia(system: System, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The plant's M_P (kg) and J_P (kg m^2) at the times t: the Platform's parameters plus the
     point payload the scenario's events put on it (m_L, and m_L d^2 at the offset d)."""
@@ -83,7 +74,8 @@ def true_mass_and_inertia(system: System, t: np.ndarray) -> tuple[np.ndarray, np
             m_l[t >= e.time] = float(e.value)
         elif e.variable == "Platform.payload_offset":
             d[t >= e.time] = float(e.value)
-    return _platform_value(system, "M_P") + m_l, _platform_value(system, "J_P") + m_l * d ** 2
+    plant = platform_parameters(system, platform_name(system), names=("M_P", "J_P"))
+    return plant["M_P"] + m_l, plant["J_P"] + m_l * d ** 2
 
 
 def _mark_switches(ax, system: System, t0: float, t1: float, label: bool) -> None:

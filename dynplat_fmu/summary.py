@@ -120,7 +120,9 @@ def _rms(v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v ** 2)))
 
 
-def _platform_name(system) -> str:
+def platform_name(system) -> str:
+    """The instance name of the Platform in `system`: the component whose FMU is Platform.fmu,
+    else "Platform"."""
     if system is None:
         return PLATFORM
     for c in system.components:
@@ -129,14 +131,16 @@ def _platform_name(system) -> str:
     return PLATFORM
 
 
-def _platform_parameters(system, name: str, overrides: dict | None) -> dict[str, float]:
-    """R, a, h, stroke, V_max: --set overrides, else the system's binding, else the FMU's default."""
-    ports = {p.name: p.start for p in slave_class(PLATFORM).ports() if p.name in GEOMETRY}
+def platform_parameters(system, name: str, overrides: dict | None = None,
+                        names: tuple[str, ...] = GEOMETRY) -> dict[str, float]:
+    """The Platform parameters `names` of instance `name`: the run's overrides
+    {"Instance.variable": value}, else the system's binding, else the FMU's default."""
+    ports = {p.name: p.start for p in slave_class(PLATFORM).ports() if p.name in names}
     if system is not None and any(c.name == name for c in system.components):
-        ports.update({p.name: p.value for p in system.component(name).parameters if p.name in GEOMETRY})
+        ports.update({p.name: p.value for p in system.component(name).parameters if p.name in names})
     for key, value in (overrides or {}).items():
         instance, _, variable = key.partition(".")
-        if instance == name and variable in GEOMETRY:
+        if instance == name and variable in names:
             ports[variable] = value
     return {k: float(v) for k, v in ports.items()}
 
@@ -180,8 +184,8 @@ def summarize(result: dict[str, np.ndarray], system=None, wall_time: float | Non
     """
     t = result["time"]
     simulated = float(t[-1] - t[0])
-    name = _platform_name(system)
-    p = _platform_parameters(system, name, overrides)
+    name = platform_name(system)
+    p = platform_parameters(system, name, overrides)
     out = RunSummary(simulated, wall_time, wall_time / simulated if wall_time and simulated > 0 else None, p["stroke"], p["V_max"])
     unknown = out.unknown
     _end_stops(out, result, name, p, t)
