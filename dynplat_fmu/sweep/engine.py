@@ -30,11 +30,9 @@ from pathlib import Path
 import dask
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
-from ..master import simulate, whole_steps
-from ..metrics import generic, load
+from ..api import simulate
+from ..master import whole_steps
 from ..ssp.model import System
-from ..ssp.reader import read_ssp
-from ..summary import summarize
 from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, WALL, WARNINGS, WORKER, ResultTable, case_key, identity
 
 SERIES = "series"        # the row's decimated time series (CSV text), written to the series folder
@@ -79,11 +77,10 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
         try:
             path = _ssp_file(ssp, folder)
             output = Path(folder) / "result.csv"
-            result = simulate(path, output, stop_time=stop_time, step_size=step_size, parameters=dict(parameters),
-                              decimation=decimation, progress=False)
-            with read_ssp(path, require_fmus=False) as loaded:
-                summary = summarize(result, loaded.system, time.perf_counter() - started, parameters)
-            metrics = {f"{c.name} [{c.unit}]": c.value for c in generic(summary)}
+            result = simulate(path, output_file=output, stop_time=stop_time, step_size=step_size,
+                              parameters=dict(parameters), decimation=decimation)
+            summary = result.summary
+            metrics = {f"{c.name} [{c.unit}]": c.value for c in result.metrics}
             row.update(metrics)
             row[WARNINGS] = "; ".join(summary.warnings)
             diverged = [name for name, value in metrics.items() if not math.isfinite(value)]
