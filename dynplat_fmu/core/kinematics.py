@@ -47,47 +47,66 @@ def actuator(side, x, theta, x_dot, theta_dot, y, y_dot, y_ddot, phi, phi_dot, p
     return l, l_dot, n_z, J_theta, q
 
 
+def base_terms(y, y_dot, y_ddot, phi, phi_dot, phi_ddot, a, h):
+    """The base motion's part of actuators_at(), for one base state (m, m/s, m/s^2, rad, rad/s,
+    rad/s^2) and base half-span a, platform height h (m): the plant evaluates each base state
+    for two or three platform states, so its trigonometry is computed once."""
+    cp, sp = cos(phi), sin(phi)
+    acp, asp = a * cp, a * sp
+    pd2 = phi_dot * phi_dot
+    return (h - y, y_dot, -y_ddot, acp, asp, acp * phi_dot, asp * phi_dot,
+            a * (cp * pd2 + sp * phi_ddot), a * (sp * pd2 - cp * phi_ddot))
+
+
+def actuators_at(x, theta, x_dot, theta_dot, base, R):
+    """actuator() for both actuators at once, for a base given as base_terms(), as one flat tuple
+    (l1, l1_dot, J1_x, J1_theta, q1, l2, l2_dot, J2_x, J2_theta, q2, cos(theta), sin(theta)).
+
+    The plant evaluates this nine times per communication step, so both sides are written out
+    with the terms they share: r, r_dot and r_ddot of side 2 are those of side 1 with s = +1,
+    and the velocity term (|r_dot|^2 - l_dot^2)/l of q is (n x r_dot)^2/l.
+    """
+    h_y, y_dot, neg_y_ddot, acp, asp, acp_pd, asp_pd, base_s, base_z = base
+    ct, st = cos(theta), sin(theta)
+    Rct, Rst = R * ct, R * st
+    Rct_td, Rst_td = Rct * theta_dot, Rst * theta_dot
+    z0 = h_y + x
+    d = Rct - acp                        # r_s = -d (side 1), +d (side 2)
+    e = Rst - asp                        # r_z = z0 -/+ e
+    u = Rst_td - asp_pd                  # r_dot_s = u, -u
+    w = Rct_td - acp_pd                  # r_dot_z = v0 -/+ w
+    v0 = x_dot - y_dot
+    g = Rct_td * theta_dot - base_s      # r_ddot_s = g, -g
+    k = Rst_td * theta_dot - base_z      # r_ddot_z = -y_ddot +/- k
+    dd = d * d
+    # side 1 (s = -1)
+    r_z = z0 - e
+    l1 = sqrt(dd + r_z * r_z)
+    il = 1.0 / l1
+    n_s, n_z1 = -d * il, r_z * il
+    rd_z = v0 - w
+    l1_dot = n_s * u + n_z1 * rd_z
+    J1_theta = R * (n_s * st - n_z1 * ct)
+    c = n_s * rd_z - n_z1 * u
+    q1 = n_s * g + n_z1 * (neg_y_ddot + k) + c * c * il
+    # side 2 (s = +1)
+    r_z = z0 + e
+    l2 = sqrt(dd + r_z * r_z)
+    il = 1.0 / l2
+    n_s, n_z2 = d * il, r_z * il
+    rd_z = v0 + w
+    l2_dot = n_z2 * rd_z - n_s * u
+    J2_theta = R * (n_z2 * ct - n_s * st)
+    c = n_s * rd_z + n_z2 * u
+    q2 = n_z2 * (neg_y_ddot - k) - n_s * g + c * c * il
+    return l1, l1_dot, n_z1, J1_theta, q1, l2, l2_dot, n_z2, J2_theta, q2, ct, st
+
+
 def actuators(x, theta, x_dot, theta_dot, y, y_dot, y_ddot, phi, phi_dot, phi_ddot, R, a, h):
     """actuator() for both actuators at once, as one flat tuple
-    (l1, l1_dot, J1_x, J1_theta, q1, l2, l2_dot, J2_x, J2_theta, q2).
-
-    The plant evaluates this nine times per communication step, so the trigonometry is
-    shared and both sides are written out; each line is actuator()'s expression with
-    s R, s a = -R, -a (side 1) or R, a (side 2), bit for bit the same result (-u + v is written
-    v - u: in IEEE arithmetic that is the same operation, one negation fewer).
-    """
-    ct, st = cos(theta), sin(theta)
-    cp, sp = cos(phi), sin(phi)
-    td2, pd2 = theta_dot * theta_dot, phi_dot * phi_dot
-    Rct, Rst, acp, asp = R * ct, R * st, a * cp, a * sp          # s R cos(theta) = s (R cos(theta)) exactly
-    base_s = a * (cp * pd2 + sp * phi_ddot)                        # the s a (...) terms of r_ddot
-    base_z = a * (sp * pd2 - cp * phi_ddot)
-    h_x_y = h + x
-    # side 1 (s = -1)
-    r_s = acp - Rct
-    r_z = h_x_y - Rst - y + asp
-    rd_s = Rst * theta_dot - asp * phi_dot
-    rd_z = x_dot - Rct * theta_dot - y_dot + acp * phi_dot
-    rdd_s = Rct * td2 - base_s
-    rdd_z = Rst * td2 - y_ddot - base_z
-    l1 = sqrt(r_s * r_s + r_z * r_z)
-    n_s, n_z1 = r_s / l1, r_z / l1
-    l1_dot = n_s * rd_s + n_z1 * rd_z
-    J1_theta = -R * (n_z1 * ct - n_s * st)
-    q1 = n_s * rdd_s + n_z1 * rdd_z + (rd_s * rd_s + rd_z * rd_z - l1_dot * l1_dot) / l1
-    # side 2 (s = +1)
-    r_s = Rct - acp
-    r_z = h_x_y + Rst - y - asp
-    rd_s = asp * phi_dot - Rst * theta_dot
-    rd_z = x_dot + Rct * theta_dot - y_dot - acp * phi_dot
-    rdd_s = base_s - Rct * td2
-    rdd_z = -Rst * td2 - y_ddot + base_z
-    l2 = sqrt(r_s * r_s + r_z * r_z)
-    n_s, n_z2 = r_s / l2, r_z / l2
-    l2_dot = n_s * rd_s + n_z2 * rd_z
-    J2_theta = R * (n_z2 * ct - n_s * st)
-    q2 = n_s * rdd_s + n_z2 * rdd_z + (rd_s * rd_s + rd_z * rd_z - l2_dot * l2_dot) / l2
-    return l1, l1_dot, n_z1, J1_theta, q1, l2, l2_dot, n_z2, J2_theta, q2
+    (l1, l1_dot, J1_x, J1_theta, q1, l2, l2_dot, J2_x, J2_theta, q2)."""
+    return actuators_at(x, theta, x_dot, theta_dot, base_terms(y, y_dot, y_ddot, phi, phi_dot, phi_ddot, a, h),
+                        R)[:10]
 
 
 def lengths(x, theta, y, phi, R, a, h):

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from .kinematics import SIDES, actuator, actuators, end_accelerations, interior_angles
+from .kinematics import SIDES, actuator, actuators_at, base_terms, end_accelerations, interior_angles
 from .parameters import PlatformParameters
 
 
@@ -86,8 +86,6 @@ class PlatformModel:
         self._friction_force = p.K_B * p.T_c
         self._friction_rate = p.K_B / p.omega_c
         self._stroke = p.stroke
-        self._constants = (p.M_P, p.J_P, p.g, self._m_A, self._k_V, self._c_v, self._friction_force,
-                           self._friction_rate, p.R, p.a, p.h)
 
     # -- physics ---------------------------------------------------------------------------
     def saturate(self, V):
@@ -108,55 +106,55 @@ class PlatformModel:
         """X_ddot = (x_ddot, theta_ddot) for amplifier voltages V1, V2 (V) and base motion
         base = (y, y_dot, y_ddot, phi, phi_dot, phi_ddot). With detail=True also returns the
         per-actuator (l, l_dot, F, I)."""
-        return self._accelerations(x, theta, x_dot, theta_dot, base, self._load(V1, V2, m_L, d_L, F_L, T_L), detail)
+        return self._dynamics(V1, V2, m_L, d_L, F_L, T_L)(x, theta, x_dot, theta_dot, self._base_terms(base), detail)
 
-    def _load(self, V1, V2, m_L, d_L, F_L, T_L):
-        """The terms of the equations of motion that stay fixed while the voltages and the
-        payload are held (a whole step), each formed exactly as written in _accelerations."""
-        M_P, J_P, g, k_V = self.p.M_P, self.p.J_P, self.p.g, self._k_V
-        return (V1, V2, k_V * V1, k_V * V2, m_L * d_L, M_P + m_L, (M_P + m_L) * g, J_P + m_L * d_L * d_L,
-                m_L * g * d_L, F_L, T_L)
-
-    def _accelerations(self, x, theta, x_dot, theta_dot, base, load, detail=False):
-        # Nine calls per communication step: both actuators are written out, the parameters
-        # read once into locals (_constants) and the terms fixed over the step taken from
-        # `load` (_load); the arithmetic is the same as a per-actuator loop, operation for
-        # operation. With M_L = M_P + m_L, J_L = J_P + m_L d_L^2:
-        V1, V2, k_V_V1, k_V_V2, m_L_d_L, M_L, M_L_g, J_L, m_L_g_d_L, F_L, T_L = load
-        M_P, J_P, g, m_A, k_V, c_v, friction_force, friction_rate, R, a, h = self._constants
-        y, y_dot, y_ddot, phi, phi_dot, phi_ddot = base
-        l1, ld1, J1x, J1t, q1, l2, ld2, J2x, J2t, q2 = actuators(
-            x, theta, x_dot, theta_dot, y, y_dot, y_ddot, phi, phi_dot, phi_ddot, R, a, h)
-        f1, f2 = k_V_V1 - c_v * ld1, k_V_V2 - c_v * ld2
-        l1_nominal, l2_nominal = self.l_nominal
-        stroke = self._stroke
-        if not -stroke <= l1 - l1_nominal <= stroke:  # on an end stop (the call costs time, the test little)
-            f1 += self._stop_force(l1, ld1, l1_nominal)
-        if not -stroke <= l2 - l2_nominal <= stroke:
-            f2 += self._stop_force(l2, ld2, l2_nominal)
-        if friction_force:
-            f1 -= friction_force * math.tanh(friction_rate * ld1)
-            f2 -= friction_force * math.tanh(friction_rate * ld2)
-        ct, st = math.cos(theta), math.sin(theta)
-        coupling = m_L_d_L * ct
-        m11 = M_L + m_A * (J1x * J1x + J2x * J2x)
-        m12 = coupling + m_A * (J1x * J1t + J2x * J2t)
-        m22 = J_L + m_A * (J1t * J1t + J2t * J2t)
-        b1, b2 = f1 - m_A * q1, f2 - m_A * q2
-        rhs_x = J1x * b1 + J2x * b2 - M_L_g - F_L + m_L_d_L * theta_dot * theta_dot * st
-        rhs_t = J1t * b1 + J2t * b2 - m_L_g_d_L * ct - T_L
-        det = m11 * m22 - m12 * m12
-        x_ddot = (m22 * rhs_x - m12 * rhs_t) / det
-        theta_ddot = (m11 * rhs_t - m12 * rhs_x) / det
-        if not detail:
-            return x_ddot, theta_ddot
-        # Per actuator F = f - m_A (J_x x_ddot + J_theta theta_ddot + q), I = (V - K_E K_B l_dot)/R_T.
+    def _base_terms(self, base):
         p = self.p
-        K_E_K_B = p.K_E * p.K_B
-        F1 = f1 - m_A * (J1x * x_ddot + J1t * theta_ddot + q1)
-        F2 = f2 - m_A * (J2x * x_ddot + J2t * theta_ddot + q2)
-        I1, I2 = (V1 - K_E_K_B * ld1) / p.R_T, (V2 - K_E_K_B * ld2) / p.R_T
-        return x_ddot, theta_ddot, ((l1, ld1, F1, I1), (l2, ld2, F2, I2))
+        return base_terms(*base, p.a, p.h)
+
+    def _dynamics(self, V1, V2, m_L, d_L, F_L, T_L):
+        """accel(x, theta, x_dot, theta_dot, base_terms, detail=False) -> X_ddot for voltages and
+        payload held over a step: the terms fixed over the step formed once here, the
+        parameters bound to the function (nine evaluations per communication step)."""
+        p = self.p
+        M_P, J_P, g, m_A, c_v = p.M_P, p.J_P, p.g, self._m_A, self._c_v
+        friction_force, friction_rate, R = self._friction_force, self._friction_rate, p.R
+        k_V_V1, k_V_V2 = self._k_V * V1, self._k_V * V2
+        # With M_L = M_P + m_L, J_L = J_P + m_L d_L^2:
+        m_L_d_L, M_L, J_L, m_L_g_d_L = m_L * d_L, M_P + m_L, J_P + m_L * d_L * d_L, m_L * g * d_L
+        M_L_g_F_L = M_L * g + F_L
+        l1_nominal, l2_nominal = self.l_nominal
+        stroke, stop_force = self._stroke, self._stop_force
+
+        def accel(x, theta, x_dot, theta_dot, base, detail=False):
+            l1, ld1, J1x, J1t, q1, l2, ld2, J2x, J2t, q2, ct, st = actuators_at(x, theta, x_dot, theta_dot, base, R)
+            f1, f2 = k_V_V1 - c_v * ld1, k_V_V2 - c_v * ld2
+            if not -stroke <= l1 - l1_nominal <= stroke:  # on an end stop (the call costs time, the test little)
+                f1 += stop_force(l1, ld1, l1_nominal)
+            if not -stroke <= l2 - l2_nominal <= stroke:
+                f2 += stop_force(l2, ld2, l2_nominal)
+            if friction_force:
+                f1 -= friction_force * math.tanh(friction_rate * ld1)
+                f2 -= friction_force * math.tanh(friction_rate * ld2)
+            m11 = M_L + m_A * (J1x * J1x + J2x * J2x)
+            m12 = m_L_d_L * ct + m_A * (J1x * J1t + J2x * J2t)
+            m22 = J_L + m_A * (J1t * J1t + J2t * J2t)
+            b1, b2 = f1 - m_A * q1, f2 - m_A * q2
+            rhs_x = J1x * b1 + J2x * b2 - M_L_g_F_L + m_L_d_L * theta_dot * theta_dot * st
+            rhs_t = J1t * b1 + J2t * b2 - m_L_g_d_L * ct - T_L
+            inv_det = 1.0 / (m11 * m22 - m12 * m12)
+            x_ddot = (m22 * rhs_x - m12 * rhs_t) * inv_det
+            theta_ddot = (m11 * rhs_t - m12 * rhs_x) * inv_det
+            if not detail:
+                return x_ddot, theta_ddot
+            # Per actuator F = f - m_A (J_x x_ddot + J_theta theta_ddot + q), I = (V - K_E K_B l_dot)/R_T.
+            K_E_K_B = p.K_E * p.K_B
+            F1 = f1 - m_A * (J1x * x_ddot + J1t * theta_ddot + q1)
+            F2 = f2 - m_A * (J2x * x_ddot + J2t * theta_ddot + q2)
+            I1, I2 = (V1 - K_E_K_B * ld1) / p.R_T, (V2 - K_E_K_B * ld2) / p.R_T
+            return x_ddot, theta_ddot, ((l1, ld1, F1, I1), (l2, ld2, F2, I2))
+
+        return accel
 
     # -- time stepping ---------------------------------------------------------------------
     def _base_at(self, base, tau):
@@ -187,24 +185,29 @@ class PlatformModel:
             self.check_step(h)
         n = max(self.n_substeps, math.ceil(ratio - 1e-9))
         dt = h / n
-        accel, load = self._accelerations, self._load(V1, V2, m_L, d_L, F_L, T_L)
+        hd, w = 0.5 * dt, dt / 6.0
+        accel = self._dynamics(V1, V2, m_L, d_L, F_L, T_L)
+        at = self._base_terms
+        if self.hold_base:
+            b0 = bm = b1 = at(base)
+        else:
+            b0 = at(base)
         x, th, xd, thd = self.state
         for k in range(n):
-            t0 = k * dt
-            b0, bm, b1 = self._base_at(base, t0), self._base_at(base, t0 + 0.5 * dt), self._base_at(base, t0 + dt)
-            a1x, a1t = accel(x, th, xd, thd, b0, load)
-            hd = 0.5 * dt
-            a2x, a2t = accel(x + hd * xd, th + hd * thd, xd + hd * a1x, thd + hd * a1t, bm, load)
+            if not self.hold_base:  # b0 is the last substep's b1: the same instant
+                bm, b1 = at(self._base_at(base, (k + 0.5) * dt)), at(self._base_at(base, (k + 1) * dt))
+            a1x, a1t = accel(x, th, xd, thd, b0)
             v2x, v2t = xd + hd * a1x, thd + hd * a1t
-            a3x, a3t = accel(x + hd * v2x, th + hd * v2t, xd + hd * a2x, thd + hd * a2t, bm, load)
+            a2x, a2t = accel(x + hd * xd, th + hd * thd, v2x, v2t, bm)
             v3x, v3t = xd + hd * a2x, thd + hd * a2t
+            a3x, a3t = accel(x + hd * v2x, th + hd * v2t, v3x, v3t, bm)
             v4x, v4t = xd + dt * a3x, thd + dt * a3t
-            a4x, a4t = accel(x + dt * v3x, th + dt * v3t, v4x, v4t, b1, load)
-            w = dt / 6.0
-            x += w * (xd + 2.0 * v2x + 2.0 * v3x + v4x)
-            th += w * (thd + 2.0 * v2t + 2.0 * v3t + v4t)
-            xd += w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
-            thd += w * (a1t + 2.0 * a2t + 2.0 * a3t + a4t)
+            a4x, a4t = accel(x + dt * v3x, th + dt * v3t, v4x, v4t, b1)
+            x += w * (xd + 2.0 * (v2x + v3x) + v4x)
+            th += w * (thd + 2.0 * (v2t + v3t) + v4t)
+            xd += w * (a1x + 2.0 * (a2x + a3x) + a4x)
+            thd += w * (a1t + 2.0 * (a2t + a3t) + a4t)
+            b0 = b1
         self.state = [x, th, xd, thd]
 
     def signals(self, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> PlantSignals:
