@@ -5,8 +5,8 @@ their series connection (`cascade`), frequency response and white-noise gain, an
 Butterworth prototypes the blocks model or design against (`analog_butterworth`,
 `analog_butterworth_poles`, `butterworth_polynomial`, `butterworth_group_delay`).
 
-Designs come from scipy.signal (bilinear transform with the cut-off pre-warped, so the
-digital -3 dB point sits exactly at the requested frequency); the run-time is a cascade
+Designs are scipy.signal.butter's, written out in plain Python (bilinear transform with the
+cut-off pre-warped, so the digital -3 dB point sits exactly at the requested frequency); the run-time is a cascade
 of second-order sections in transposed direct form II written in plain Python, which
 is several times faster than calling scipy per sample at 1.5 kHz. Filter objects hold
 only floats and lists, so `copy.deepcopy` and `pickle` capture their whole state.
@@ -38,7 +38,7 @@ class SosFilter:
     """A cascade of biquads, y = H(z) u, evaluated sample by sample.
 
     Args:
-        sos: second-order sections as returned by scipy.signal (rows b0 b1 b2 a0 a1 a2).
+        sos: second-order sections (rows b0 b1 b2 a0 a1 a2).
     """
 
     def __init__(self, sos):
@@ -80,12 +80,6 @@ class SosFilter:
         return u
 
 
-
-def _butter(*args, **kwargs):
-    """scipy.signal.butter, imported on first use: importing scipy.signal takes about 0.9 s, which
-    every process that merely imports a core module (the CLI, a report) would otherwise pay."""
-    from scipy import signal
-    return signal.butter(*args, **kwargs)
 
 def step_biquad_pair(biquads, u1: float, u2: float) -> tuple[float, float]:
     """Two one-section filters, given as their biquad() views, stepped on u1 and u2: the
@@ -167,8 +161,48 @@ def butterworth_sections(order: int, cutoff_hz: float, sample_time: float,
     tuple of tuple of float
         One row (b0, b1, b2, 1, a1, a2) per section, normalised by its a0.
     """
-    sos = _butter(order, cutoff_hz, btype=kind, output="sos", fs=1.0 / sample_time)
-    return tuple(tuple(float(c) / float(row[3]) for c in row) for row in sos)
+    if kind not in ("lowpass", "highpass"):
+        raise ValueError(f"filter kind must be 'lowpass' or 'highpass', got {kind!r}")
+    # scipy.signal.butter's design in plain Python (scipy.signal costs ~0.9 s to import in
+    # every FMU): the analog prototype at the pre-warped corner 4 tan(pi f_c h) of the
+    # normalised sample rate 2, the bilinear transform z = (4 + s)/(4 - s), and second-order
+    # sections as scipy's zpk2sos forms them (pairing "nearest"), the gain in the first.
+    prototype = _prototype_poles(order, 1.0)
+    corner = 4.0 * math.tan(math.pi * cutoff_hz * sample_time)
+    if kind == "lowpass":
+        poles, zero = [corner * p for p in prototype], -1.0
+        gain = corner ** order / _product([4.0 - p for p in poles]).real
+    else:  # s -> corner/s: n zeros at the origin, mapped to z = 1
+        poles, zero = [corner / p for p in prototype], 1.0
+        gain = (1.0 / _product([-p for p in prototype])).real * (4.0 ** order / _product([4.0 - p for p in poles])).real
+    digital = [(4.0 + p) / (4.0 - p) for p in poles]
+    # (pole, partner) per section, nearest to the unit circle first, as zpk2sos picks them; each
+    # takes the two zeros nearest its pole (an odd order pads a pole and a zero at the origin)
+    groups = [(p, p.conjugate()) for p in digital if p.imag > 0.0]
+    zeros = [zero] * order
+    if order % 2:
+        groups.append((min(digital, key=lambda p: abs(p.imag)).real, 0.0))
+        zeros.append(0.0)
+    groups.sort(key=lambda g: abs(1.0 - abs(g[0])))
+    sections = []
+    for p1, p2 in groups:
+        z1 = min(zeros, key=lambda z: abs(z - p1))
+        zeros.remove(z1)
+        z2 = min(zeros, key=lambda z: abs(z - p1))
+        zeros.remove(z2)
+        sections.append((1.0, -(z1 + z2), z1 * z2, 1.0, -(p1 + p2).real, (p1 * p2).real))
+    sections.reverse()
+    first = sections[0]
+    sections[0] = (gain * first[0], gain * first[1], gain * first[2], *first[3:])
+    return tuple(sections)
+
+
+def _product(values) -> complex:
+    """The product of complex values, in their order (as numpy.prod)."""
+    result = 1.0 + 0j
+    for v in values:
+        result *= v
+    return result
 
 
 def butterworth(order: int, cutoff_hz: float, sample_time: float, kind: str = "lowpass",
@@ -254,8 +288,9 @@ def white_noise_gain(order: int, cutoff_hz: float, sample_time: float) -> float:
 
 
 def _prototype_poles(order: int, corner: float) -> list[complex]:
-    """The poles (rad/s) of the analog Butterworth low-pass of this order and corner (rad/s)."""
-    return [corner * cmath.exp(1j * math.pi * (2 * k + order + 1) / (2 * order)) for k in range(order)]
+    """The poles (rad/s) of the analog Butterworth low-pass of this order and corner (rad/s),
+    in scipy.signal.buttap's order and form."""
+    return [-cmath.exp(1j * math.pi * m / (2 * order)) * corner for m in range(1 - order, order, 2)]
 
 
 def butterworth_polynomial(order: int, corner: float) -> list[float]:
@@ -314,8 +349,7 @@ def analog_butterworth_poles(order: int, cutoff_hz: float) -> list[complex]:
     list of complex
         The poles in rad/s; the low-pass is prod(-p_k / (s - p_k)).
     """
-    _, poles, _ = _butter(order, 2.0 * math.pi * cutoff_hz, analog=True, output="zpk")
-    return [complex(p) for p in poles]
+    return _prototype_poles(order, 2.0 * math.pi * cutoff_hz)
 
 
 def analog_butterworth(order: int, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -337,8 +371,8 @@ def analog_butterworth(order: int, cutoff_hz: float) -> tuple[np.ndarray, np.nda
     """
     if order == 0:
         return np.array([1.0]), np.array([1.0])
-    num, den = _butter(order, 2.0 * math.pi * cutoff_hz, analog=True)
-    return np.atleast_1d(num), den
+    corner = 2.0 * math.pi * cutoff_hz
+    return np.array([corner ** order]), np.array(butterworth_polynomial(order, corner))
 
 
 class Integrator:
