@@ -26,8 +26,6 @@ from pathlib import Path
 from typing import Iterable, NamedTuple, Sequence
 
 import numpy as np
-from scipy import integrate
-from scipy.interpolate import CubicSpline
 
 from .kinematics import lengths
 from .parameters import PlatformParameters
@@ -184,6 +182,7 @@ def _jonswap_shape(x, gamma: float):
 @lru_cache(maxsize=32)
 def _jonswap_shape_area(gamma: float) -> float:
     # Break points let quad resolve the narrow peak; below x = 0.2 the shape is < 1e-300.
+    from scipy import integrate  # here: only the JONSWAP mode needs it, and it takes ~1 s to import
     pieces = (0.2, 0.5, 0.9, 1.0, 1.1, 2.0, 10.0, np.inf)
     return sum(integrate.quad(lambda x: float(_jonswap_shape(x, gamma)), a, b, limit=200)[0]
                for a, b in zip(pieces[:-1], pieces[1:]))
@@ -372,6 +371,7 @@ class CsvMotion:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        from scipy.interpolate import CubicSpline  # here: only the recorded-motion mode needs it
         time, dofs = self._read()
         self.start, self.end = float(time[0]), float(time[-1])  # s
         spline = CubicSpline(time, np.column_stack(dofs), bc_type="not-a-knot")
