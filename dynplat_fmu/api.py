@@ -32,7 +32,9 @@ class Result(master.Result):
 def simulate(ssp: str | Path, *, stop_time: float | None = None, step_size: float | None = None,
              parameters: dict | None = None, output_interval: float | None = None, decimation: int | None = None,
              record: list[str] | None = None, output_file: str | Path | None = None,
-             algorithm: str = "gauss-seidel", progress: bool = False, real_time: float | None = None) -> Result:
+             algorithm: str = "gauss-seidel", progress: bool = False, real_time: float | None = None,
+             start_time: float | None = None, timeout: float | None = None, log_level: str = "warning",
+             fmi_logging: bool = False, fmu_dir: str | Path | None = None) -> Result:
     """Run an SSP archive or folder; the recorded signals stay in memory.
 
     Parameters
@@ -52,6 +54,14 @@ def simulate(ssp: str | Path, *, stop_time: float | None = None, step_size: floa
     algorithm : "gauss-seidel" or "jacobi".
     progress : a progress line on a terminal's stderr.
     real_time : pace the run at this multiple of the wall clock; default as fast as possible.
+    start_time : s, given to the FMUs (fmi2SetupExperiment, the first doStep); default the
+        SSP's DefaultExperiment startTime (0 for the product's systems).
+    timeout : wall-clock s; the run is then stopped between two steps (master.TimedOut, as
+        Interrupted: an earlier output_file is left as it was). Default no limit.
+    log_level : the lowest messages printed: "error", "warning" (default: the FMUs' warnings),
+        "info" (every FMU message), "debug" (also the master's time grid and stepping order).
+    fmi_logging : instantiate the FMUs with loggingOn and all their log categories enabled.
+    fmu_dir : where the FMUs of an SSD folder are (fmu_dir/<source file name>); default none.
 
     Returns
     -------
@@ -64,10 +74,12 @@ def simulate(ssp: str | Path, *, stop_time: float | None = None, step_size: floa
     master.UserInputError : a value the run cannot take (off the time grid, unknown variable).
     master.SimulationError : an FMU refused a value or a step (instance, variable and time).
     master.Interrupted : SIGINT or SIGTERM during the run.
+    master.TimedOut : the run took longer than `timeout`.
     """
-    run = master.simulate(ssp, output_file, stop_time=stop_time, step_size=step_size, parameters=parameters,
-                          algorithm=algorithm, record=record, output_interval=output_interval,
-                          decimation=decimation, progress=progress, real_time=real_time)
+    run = master.simulate(ssp, output_file, start_time=start_time, stop_time=stop_time, step_size=step_size,
+                          parameters=parameters, algorithm=algorithm, record=record, output_interval=output_interval,
+                          decimation=decimation, progress=progress, real_time=real_time, timeout=timeout,
+                          log_level=log_level, fmi_logging=fmi_logging, fmu_dir=fmu_dir)
     summary = summarize(run, run.system, run.wall_time, parameters)
     return Result(**{f.name: getattr(run, f.name) for f in dataclasses.fields(master.Result)},
                   summary=summary, metrics=generic(summary))

@@ -7,15 +7,22 @@ exits 128 + the signal number (130, 143). A run that does not complete leaves an
 result file as it was and keeps its rows in <name>.partial.<ext>. After a run `simulate` prints
 a summary (end stops, saturation, attenuation, warnings in plain words); with --fail-on-alarm
 a run whose summary warns exits 3. `metrics` exits 1 when a criterion fails, `compare` when a
-variable differs beyond the tolerance."""
+variable differs beyond the tolerance. A run stopped by --timeout prints one line and exits
+124 (as timeout(1) does), with the earlier result kept as for an interrupted run. A reader that
+goes away (`dynplat ... | head -1`) ends the command quietly (exit 1, Python's convention)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
+import os
 import sys
 from pathlib import Path
 
+from fmpy import read_model_description
+
+from . import __version__
 from .compliance import main as validate_main
 from .export.container import CONTAINER_NAME, ContainerError, build_container, refusal
 from .export.crosscheck import write_cross_check
@@ -25,7 +32,7 @@ from .fmi.registry import FMU_CLASSES
 from .fmu.environment import python_environment
 from .fmu.package import build_fmu
 from .api import simulate
-from .master import DEFAULT_OUTPUT_INTERVAL, Interrupted, SimulationError, UserInputError
+from .master import DEFAULT_OUTPUT_INTERVAL, LOG_LEVELS, Interrupted, SimulationError, TimedOut, UserInputError
 from .master.result import PARQUET, side_file
 from .metrics import REFERENCE_OF, compare, evaluate, generic, load
 from .plots import plot
@@ -34,13 +41,15 @@ from .ssp.reader import read_ssp
 from .ssp.vessel import HEAVE_SIGNS, ORIENTATIONS, PITCH_SIGNS, SIGNALS, SwapOptions, parse_mapping, swap_vessel
 from .ssp.writer import SspError, pack_ssp, write_sources
 from .summary import summarize
-from .sweep.cases import CaseError, parse_grid, read_sweep_file, read_table
+from .sweep.cases import SEED_PARAMETER, CaseError, parse_grid, read_sweep_file, read_table
 from .sweep.cases import grid as sweep_grid, seeds as sweep_seeds, value as sweep_value, values as sweep_values
 from .sweep.engine import cluster, prepare, run_sweep
 from .sweep.operability import Limits, cell_table, heatmaps, read_scatter, sea_parameter, workability
 from .sweep.operability import cases as operability_cases
 from .sweep.store import KEY as CASE_KEY, ResultTable
 REPO_SSP = Path("ssp")
+BUILT_FMUS = Path("fmus")   # where `dynplat build` writes the FMUs (its default --output-dir)
+TIMED_OUT = 124             # the exit code of a run stopped by --timeout (timeout(1)'s)
 
 
 class UserError(Exception):
@@ -117,10 +126,12 @@ def _simulate(args) -> None:
     if summary_json is not None and (summary_json.is_dir() or not summary_json.resolve().parent.is_dir()):
         raise UserError(f"--summary-json {summary_json}: not a file in an existing folder")
     parameters = _parse_sets(args.set)
-    result = simulate(ssp, stop_time=args.stop_time, step_size=args.step_size, parameters=parameters,
-                      output_interval=args.output_interval, decimation=1 if args.every_step else args.decimation,
-                      record=args.record, output_file=output, algorithm=args.algorithm,
-                      progress=not args.no_progress, real_time=args.real_time)
+    result = simulate(ssp, start_time=args.start_time, stop_time=args.stop_time, step_size=args.step_size,
+                      parameters=parameters, output_interval=args.output_interval,
+                      decimation=1 if args.every_step else args.decimation, record=args.record, output_file=output,
+                      algorithm=args.algorithm, progress=not args.no_progress, real_time=args.real_time,
+                      timeout=args.timeout, log_level=args.log_level, fmi_logging=args.fmi_logging,
+                      fmu_dir=args.fmu_dir)
     print(f"wrote {output}" + ("" if output.suffix.lower() == PARQUET or not side_file(output).exists()
                                else f" and its parameters {side_file(output)}"))
     print("\n".join(result.summary.lines()))
@@ -138,6 +149,61 @@ def _scenario_of(ssp: Path):
         return loaded.system
 
 
+def _typed(text: str | None, type_: str):
+    """An FMU's start, min or max attribute (text) as a value of its variable's FMI type."""
+    if text is None:
+        return None
+    if type_ == "Real":
+        return float(text)
+    if type_ in ("Integer", "Enumeration"):
+        return int(text)
+    return text == "true" if type_ == "Boolean" else text
+
+
+def _parameter_rows(loaded) -> list[dict]:
+    """Every parameter (causality parameter) of every component: its FMU's declaration (unit,
+    default, min, max in the FMU's unit) and the value the SSP binds (in `value_unit`)."""
+    rows = []
+    for c in loaded.system.components:
+        bound = {p.name: p for p in c.parameters}
+        for v in read_model_description(str(loaded.fmu_path(c))).modelVariables:
+            if v.causality != "parameter":
+                continue
+            declared = v.declaredType
+            unit = v.unit or (declared.unit if declared is not None else None)
+            limits = [getattr(v, k) if getattr(v, k) is not None else getattr(declared, k, None)
+                      for k in ("min", "max")]
+            p = bound.get(v.name)
+            rows.append({"name": f"{c.name}.{v.name}", "type": v.type, "unit": unit, "default": _typed(v.start, v.type),
+                         "value": None if p is None else p.value,
+                         "value_unit": None if p is None else p.unit or unit,
+                         "min": _typed(limits[0], v.type), "max": _typed(limits[1], v.type),
+                         "variability": v.variability, "description": v.description})
+    return rows
+
+
+def _cell(value) -> str:
+    """A table cell: floats as repr (the exact double), booleans as FMI writes them, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _print_parameters(rows: list[dict]) -> None:
+    """The parameter table: one row per parameter, the scenario's value with its unit where that
+    is not the FMU's, "-" where the SSP binds none (the FMU default applies)."""
+    header = ("parameter", "unit", "FMU default", "scenario", "min", "max")
+    table = [header] + [(r["name"], r["unit"] or "", _cell(r["default"]),
+                         "-" if r["value"] is None else _cell(r["value"]) + (
+                             f" {r['value_unit']}" if r["value_unit"] and r["value_unit"] != r["unit"] else ""),
+                         _cell(r["min"]), _cell(r["max"])) for r in rows]
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    for row in table:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
+
+
 def _plot_result(result, system, plot_file, show):
     plot(result, system, Path(plot_file) if plot_file else None, show)
     if plot_file:
@@ -147,7 +213,18 @@ def _plot_result(result, system, plot_file, show):
 def _info(args) -> None:
     if not Path(args.ssp).exists():
         raise UserError(f"no such SSP archive or folder: {args.ssp}")
+    if args.parameters:
+        with read_ssp(Path(args.ssp), fmu_dir=args.fmu_dir) as loaded:
+            rows = _parameter_rows(loaded)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            _print_parameters(rows)
+        return
     system = _scenario_of(Path(args.ssp))
+    if args.json:
+        print(json.dumps(dataclasses.asdict(system), indent=1))
+        return
     print(f"system {system.name}: {system.description}")
     print(f"experiment: {system.start_time:g} .. {system.stop_time:g} s, step {system.step_size!r} s")
     for c in system.components:
@@ -279,11 +356,11 @@ def _add_vessel(commands) -> None:
     vessel.add_argument("vendor_fmu", help="your FMI 2.0 co-simulation vessel FMU")
     vessel.add_argument("--map", required=True, metavar="INPUT=OUTPUT,...",
                         help="adapter input = your output: down and pitch required, down_rate and pitch_rate "
-                             "optional (both or neither; none: use_rates = false)")
+                             "optional (both or neither; none: use_rates = false); required, no default")
     vessel.add_argument("--lever-x", type=float, default=0.0, metavar="M",
-                        help="the platform's base point forward of the vessel's CG, m (full scale)")
+                        help="the platform's base point forward of the vessel's CG, m (full scale; default: 0)")
     vessel.add_argument("--lever-z", type=float, default=0.0, metavar="M",
-                        help="the base point above the vessel's CG, m (full scale)")
+                        help="the base point above the vessel's CG, m (full scale; default: 0)")
     vessel.add_argument("--orientation", choices=tuple(ORIENTATIONS), default="bow",
                         help="where the platform's actuator 2 points (default bow)")
     vessel.add_argument("--heave", choices=tuple(HEAVE_SIGNS), default="down",
@@ -295,7 +372,7 @@ def _add_vessel(commands) -> None:
                         help="length scale of your vessel to the platform: positions, rates and lever arms / LAMBDA, "
                              "angles kept. Lengths only: a co-simulation cannot compress your time axis, so periods "
                              "stay full scale (a Froude scale, time / sqrt(LAMBDA), is BaseMotion's sea or CSV "
-                             "replay mode: docs/vendor_vessel.md 'Scale')")
+                             "replay mode: docs/vendor_vessel.md 'Scale') (default: 1)")
     vessel.add_argument("--signal", choices=tuple(SIGNALS), default="clean",
                         help="clean: a simulator's output (history 4, base_point true; default); measured: an MRU's "
                              "(the adapter's defaults, less noise gain)")
@@ -399,10 +476,12 @@ def _sweep_engine_options(parser) -> None:
     parser.add_argument("--step-size", type=float, help="communication step in s (default: the SSP's)")
     parser.add_argument("--decimation", type=int, default=1,
                         help="record every n-th step for the metrics (default 1, as dynplat simulate)")
-    parser.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="the same in every case")
+    parser.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",
+                        help="the same in every case, repeatable (default: the SSP's bindings)")
     engine = parser.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
-    engine.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help="use this Dask scheduler (e.g. tcp://host:8786; default: an embedded cluster)")
     parser.add_argument("--resume", action="store_true", help="continue the table: skip the cases already in it")
     parser.add_argument("--csv", action="store_true", help="also write the table as CSV beside the Parquet")
     parser.add_argument("--fail-on-alarm", action="store_true", help="a case whose run summary warns is failed")
@@ -417,15 +496,18 @@ def _add_sweep(commands) -> None:
                     "Exit 1 when a case failed (docs/sweep.md).")
     sweep.add_argument("ssp", nargs="?", help="the SSP archive or folder (default: the sweep file's ssp)")
     sweep.add_argument("--grid", action="append", metavar="INSTANCE.VAR=START:STOP:STEP|A,B,C",
-                       help="an axis of the grid (stop included); the axes' product is the cases")
-    sweep.add_argument("--seeds", metavar="1-3|1,4,9", help="every grid case with each of these seeds")
-    sweep.add_argument("--seed-parameter", default="BaseMotion.seed", help="the parameter --seeds sets")
+                       help="an axis of the grid (stop included), repeatable; the axes' product is the cases "
+                            "(default: no grid)")
+    sweep.add_argument("--seeds", metavar="1-3|1,4,9", help="every grid case with each of these seeds (default: none)")
+    sweep.add_argument("--seed-parameter", default=SEED_PARAMETER,
+                       help=f"the parameter --seeds sets (default: {SEED_PARAMETER})")
     sweep.add_argument("--cases", metavar="TABLE", help="a CSV or Parquet table: one row per case, one column per "
-                                                        "parameter Instance.variable")
+                                                        "parameter Instance.variable (default: none)")
     sweep.add_argument("--sweep-file", metavar="TOML", help="a sweep file (ssp, stop_time, seeds, [grid], [set], "
-                                                            "or [[cases]])")
+                                                            "or [[cases]]; default: none)")
     sweep.add_argument("--output", default="sweep.parquet", help="the result table (default sweep.parquet)")
-    sweep.add_argument("--series-dir", metavar="DIR", help="also keep each case's time series as DIR/<case>.csv")
+    sweep.add_argument("--series-dir", metavar="DIR",
+                       help="also keep each case's time series as DIR/<case>.csv (default: none)")
     sweep.add_argument("--series-decimation", type=int, default=10,
                        help="every n-th recorded row in the saved series (default 10)")
     _sweep_engine_options(sweep)
@@ -456,18 +538,21 @@ def _add_sweep(commands) -> None:
     oper.set_defaults(run=_operability)
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> _Parser:
+    """The `dynplat` command's parser, every subcommand in it."""
     parser = _Parser(prog="dynplat", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"dynplat-fmu {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", help="build the FMUs into fmus/ and the SSPs into ssp/")
     build.add_argument("fmu", nargs="*", help="model names (default: all, and the SSP archives)")
-    build.add_argument("--output-dir", default="fmus", help="FMU folder (default: fmus)")
+    build.add_argument("--output-dir", default=str(BUILT_FMUS), help=f"FMU folder (default: {BUILT_FMUS})")
     build.add_argument("--ssp-dir", default=str(REPO_SSP), help="SSP folder (default: ssp)")
     build.add_argument("--no-ssp", action="store_true", help="build the FMUs only")
-    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this README")
+    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this README (default: none)")
     build.add_argument("--cross-check", metavar="DIR",
-                       help="also write fmi-cross-check artefacts (DIR/2.0/cs/linux64/dynplat-fmu/<version>/...)")
+                       help="also write fmi-cross-check artefacts (DIR/2.0/cs/linux64/dynplat-fmu/<version>/...) "
+                            "(default: none)")
     build.add_argument("--container", nargs="?", const="DynamicPlatform", metavar="SCENARIO",
                        help="also build fmus/DynamicPlatformSystem.fmu, fmpy's container FMU of a scenario "
                             "(default DynamicPlatform); refused for a scenario with SSP events")
@@ -477,34 +562,68 @@ def main(argv: list[str] | None = None) -> int:
     build.set_defaults(run=_build)
 
     sim = commands.add_parser("simulate", help="run an SSP archive or folder with the product's master")
-    sim.add_argument("ssp")
-    sim.add_argument("--stop-time", type=float)
-    sim.add_argument("--step-size", type=float, help="communication step in s (default: the SSP's, 1/1500)")
-    sim.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE", help="override a parameter or input")
-    sim.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    sim.add_argument("ssp", help="an SSP archive (.ssp), or an SSD folder such as ssp/fig16 with its FMUs in --fmu-dir")
+    sim.add_argument("--start-time", type=float, metavar="S",
+                     help="start time in s, given to the FMUs (fmi2SetupExperiment, the first doStep) "
+                          "(default: the SSP's, 0)")
+    sim.add_argument("--stop-time", type=float, metavar="S",
+                     help="stop time in s, a whole number of steps after the start (default: the SSP's)")
+    sim.add_argument("--step-size", type=float, metavar="S",
+                     help="communication step in s (default: the SSP's, 1/1500); unlike fmpy's --step-size, "
+                          "which is a model-exchange solver's step")
+    sim.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",
+                     help="override a parameter or input, in the FMU variable's unit (default: the SSP's bindings); "
+                          "repeatable")
+    sim.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                     help="master algorithm (default: gauss-seidel)")
+    sim.add_argument("--fmu-dir", default=str(BUILT_FMUS), metavar="DIR",
+                     help=f"where the FMUs of an SSD folder are, DIR/<Model>.fmu (default: {BUILT_FMUS}, as "
+                          "dynplat build writes them); an archive's own FMUs come first")
     sim.add_argument("--output-file", help="result file: .parquet for Parquet, else fmpy's CSV with "
                                            "<name>.parameters.json beside it (default: <system>_result.csv)")
     sim.add_argument("--record", nargs="+", metavar="INSTANCE.VAR", help="variables to record (default: all outputs)")
     record_every = sim.add_mutually_exclusive_group()
     record_every.add_argument("--output-interval", type=float, metavar="S",
-                              help=f"record interval in s (default {DEFAULT_OUTPUT_INTERVAL * 1e3:g} ms: every "
-                                   f"3rd step of 1/1500 s); a whole number of steps, refused otherwise (fmpy's "
-                                   f"--output-interval takes any value)")
-    record_every.add_argument("--decimation", type=int, metavar="N", help="record every n-th step")
+                              help=f"recording interval in s, a whole number of steps, refused otherwise "
+                                   f"(default: {DEFAULT_OUTPUT_INTERVAL * 1e3:g} ms, every 3rd step of 1/1500 s). "
+                                   f"Recording only: fmpy's --output-interval is also a co-simulation's "
+                                   f"communication step (here --step-size) and takes any value")
+    record_every.add_argument("--decimation", type=int, metavar="N",
+                              help="record every n-th step (default: as many steps as fit in "
+                                   f"{DEFAULT_OUTPUT_INTERVAL * 1e3:g} ms)")
     record_every.add_argument("--every-step", action="store_true", help="record every step")
     sim.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
-                     help="pace the run against the wall clock")
-    sim.add_argument("--no-progress", action="store_true")
-    sim.add_argument("--summary-json", metavar="FILE", help="also write the run's summary as JSON")
+                     help="pace the run at FACTOR simulated s per wall-clock s (default: as fast as possible; "
+                          "the flag alone: 1)")
+    sim.add_argument("--timeout", type=float, metavar="S",
+                     help="stop the run after S wall-clock seconds: one line, exit 124, an earlier result file "
+                          "kept and the rows so far in <name>.partial.<ext> (default: no limit); fmpy's --timeout "
+                          "returns the rows so far as its result")
+    sim.add_argument("--log-level", choices=tuple(LOG_LEVELS), default="warning",
+                     help="the lowest messages the master prints: error (none; an FMU's error ends the run with "
+                          "its one line), warning (the FMUs' warnings), info (every FMU message), debug (also the "
+                          "master's time grid, recording and stepping order) (default: warning)")
+    sim.add_argument("--fmi-logging", action="store_true",
+                     help="the FMUs' debug logging: loggingOn and all log categories (fmi2SetDebugLogging); "
+                          "fmpy's --debug-logging. Their OK messages show from --log-level info. Not fmpy's "
+                          "--fmi-logging, which logs every FMI call")
+    sim.add_argument("--no-progress", action="store_true", help="no progress line on a terminal's stderr")
+    sim.add_argument("--summary-json", metavar="FILE", help="also write the run's summary as JSON (default: none)")
     sim.add_argument("--fail-on-alarm", action="store_true",
                      help="exit 3 when the summary warns (end stops, saturation, scale, signs): for batch runs")
     group = sim.add_mutually_exclusive_group()
-    group.add_argument("--show-plot", action="store_true")
-    group.add_argument("--plot-file")
+    group.add_argument("--show-plot", action="store_true", help="show the paper-figure plot in a window")
+    group.add_argument("--plot-file", metavar="PNG", help="also draw the paper-figure plot into this PNG "
+                                                          "(default: none)")
     sim.set_defaults(run=_simulate)
 
     info = commands.add_parser("info", help="components, connections and parameters of an SSP")
-    info.add_argument("ssp")
+    info.add_argument("ssp", help="an SSP archive (.ssp) or an SSD folder")
+    info.add_argument("--parameters", action="store_true",
+                      help="every parameter of every component: unit, FMU default, the SSP's value, min, max")
+    info.add_argument("--json", action="store_true", help="print it as JSON")
+    info.add_argument("--fmu-dir", default=str(BUILT_FMUS), metavar="DIR",
+                      help=f"where an SSD folder's FMUs are, for --parameters (default: {BUILT_FMUS})")
     info.set_defaults(run=_info)
 
     commands.add_parser("scenarios", help="the product's scenarios").set_defaults(run=_scenarios)
@@ -512,9 +631,9 @@ def main(argv: list[str] | None = None) -> int:
     metrics = commands.add_parser("metrics", help="a result's figures (INFO) and, with --scenario, its SPEC §4 "
                                                    "criteria; exit 1 when one fails")
     metrics.add_argument("result")
-    metrics.add_argument("--scenario", help="also check this scenario's criteria")
+    metrics.add_argument("--scenario", help="also check this scenario's criteria (default: the figures only)")
     metrics.add_argument("--reference", help="the compared scenario's result (" + ", ".join(
-        f"{k}: {v}'s" for k, v in REFERENCE_OF.items()) + ")")
+        f"{k}: {v}'s" for k, v in REFERENCE_OF.items()) + "; default: none)")
     metrics.set_defaults(run=_metrics)
 
     comp = commands.add_parser("compare", help="per-variable max and RMS difference of two results and their "
@@ -528,7 +647,8 @@ def main(argv: list[str] | None = None) -> int:
 
     plot = commands.add_parser("plot", help="draw a result in its paper figure's layout (PNG)")
     plot.add_argument("result")
-    plot.add_argument("--scenario", required=True)
+    plot.add_argument("--scenario", required=True,
+                      help="the scenario whose paper figure is drawn (required, no default)")
     plot.add_argument("--output", help="PNG file (default: <scenario>.png)")
     plot.set_defaults(run=_plot)
 
@@ -538,19 +658,40 @@ def main(argv: list[str] | None = None) -> int:
     validate.add_argument("--checker", metavar="PATH",
                           help="FMU Compliance Checker to run on each FMU, its errors as FAIL lines (default: "
                                "$DYNPLAT_FMU_CHECKER, else ../shared/importers/bin/fmuCheck.linux64 beside the repository)")
-    validate.add_argument("--junit", metavar="FILE", help="also write the results as JUnit XML, one testcase per check")
+    validate.add_argument("--junit", metavar="FILE", help="also write the results as JUnit XML, one testcase per check "
+                                                                        "(default: none)")
     validate.set_defaults(run=_validate)
 
     commands.add_parser("env", help="the environment a non-Python host needs for these FMUs").set_defaults(run=_env)
     _add_vessel(commands)
     _add_sweep(commands)
+    return parser
 
-    args = parser.parse_args(argv)
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command `argv` (default: sys.argv[1:]); returns its exit code."""
+    try:
+        try:
+            code = _run(argv)
+        except SystemExit as e:   # argparse: --help, --version, a usage error
+            code = e.code
+        sys.stdout.flush()        # a reader gone away shows here, not in the interpreter's last flush
+    except BrokenPipeError:
+        # Python's advice (library docs, signal, "Note on SIGPIPE"): the rest of stdout to devnull
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    return code
+
+
+def _run(argv: list[str] | None) -> int:
+    args = parser().parse_args(argv)
     try:
         args.run(args)
     except (UserError, UserInputError, SspError) as e:
         print(f"dynplat {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        raise
     except OSError as e:  # a file that cannot be read or written: a missing file, a full disk
         where = f"{e.filename}: " if e.filename else ""
         print(f"dynplat {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
@@ -566,6 +707,10 @@ def main(argv: list[str] | None = None) -> int:
         kept = f"; the rows computed before are in {e.partial}" if e.partial else ""
         print(f"dynplat {args.command}: interrupted by {e}{kept}; no result written", file=sys.stderr)
         return 128 + e.signal
+    except TimedOut as e:
+        kept = f"; the rows computed before are in {e.partial}" if e.partial else ""
+        print(f"dynplat {args.command}: stopped by --timeout after {e}{kept}; no result written", file=sys.stderr)
+        return TIMED_OUT
     except KeyboardInterrupt:
         print(f"dynplat {args.command}: interrupted by SIGINT", file=sys.stderr)
         return 130

@@ -187,15 +187,15 @@ def evaluate(scenario: str, result: dict, reference: dict | None = None) -> list
                   -sink * 1e3, 1.1 * expected * 1e3, "mm/s", abs(-sink - expected) <= 0.1 * expected),
                 C("1-5 s platform follows the base (6 rad/s amplitude ratio)", follow / base, 0.9, "", follow / base > 0.9),
                 C("7-10.5 s mean drift", abs(drift) * 1e3, 1.0, "mm/s", abs(drift) < 1e-3),
-                _ratio(C, "12-20 s heave p-p / base heave p-p", peak_to_peak(result, "Platform.x", 12, 20),
+                _ratio(C, "12-20 s heave p-p, of the base's", peak_to_peak(result, "Platform.x", 12, 20),
                        peak_to_peak(result, "BaseMotion.y", 12, 20), 0.01),
-                _ratio(C, "12-20 s pitch p-p / base pitch p-p", peak_to_peak(result, "Platform.theta", 12, 20),
+                _ratio(C, "12-20 s pitch p-p, of the base's", peak_to_peak(result, "Platform.theta", 12, 20),
                        peak_to_peak(result, "BaseMotion.phi", 12, 20), 0.01)]
     if scenario == "fig11":
         out = []
         for platform, base, label in (("Platform.x", "BaseMotion.y", "heave"), ("Platform.theta", "BaseMotion.phi", "pitch")):
-            out.append(_ratio(C, f"6.5-10.5 s {label} 6 rad/s component / base's", fit(result, platform, 6.5, 10.5)[2],
-                              fit(result, base, 6.5, 10.5)[2], 0.01))
+            out.append(_ratio(C, f"6.5-10.5 s {label} 6 rad/s component, of the base's",
+                              fit(result, platform, 6.5, 10.5)[2], fit(result, base, 6.5, 10.5)[2], 0.01))
         mean_x = float(np.mean(np.abs(_window(result, "Platform.x", 15, 20)[1])))
         _, drift, _ = fit(result, "Platform.x", 15.0, 20.0)
         return out + [C("15-20 s mean |x|", mean_x * 1e3, 0.5, "mm", mean_x < 0.5e-3),
@@ -220,7 +220,7 @@ def evaluate(scenario: str, result: dict, reference: dict | None = None) -> list
                 other, label = abs(predicted["fig14"]), "analytic, frictionless; --reference fig14.csv for the measured"
             out += [C(f"fig14's 5-30 s vertical drift ({label})", other * 1e3, math.inf, "mm/s", True),
                     C(f"drift / fig14's drift, clearly more: >= {FIG13_DRIFT_RATIO} (analytic {expected:.3g})",
-                      drift / other, FIG13_DRIFT_RATIO, "", drift >= FIG13_DRIFT_RATIO * other)]
+                      drift / other, FIG13_DRIFT_RATIO, "×", drift >= FIG13_DRIFT_RATIO * other)]
         return out
     if scenario in ("fig15", "fig16"):
         sinusoidal = fit(result, "Platform.x", 5.0, 30.0)[2]
@@ -272,7 +272,8 @@ def sea_criteria(result: dict, t0: float = SEA_WINDOW_START, t1: float | None = 
 
 
 def _ratio(C, name, value, base, limit):
-    return C(name, value / base, limit, "", value <= limit * base)
+    """`value` in % of `base` (as the README's tables show it), held to the fraction `limit` of it."""
+    return C(name, 100 * value / base, 100 * limit, "%", value <= limit * base)
 
 
 def _relative(C, name, value, truth, tolerance):

@@ -15,13 +15,16 @@ from __future__ import annotations
 import textwrap
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .fmi.registry import FMU_CLASSES, slave_class
 from .ssp.model import System
 from .summary import platform_name, platform_parameters, settled_from
+
+if TYPE_CHECKING:   # matplotlib is imported by a drawing only, not at the command line's start-up
+    from matplotlib.figure import Figure
 
 MOTION = ("fig10", "fig11", "fig13", "fig14", "fig15", "fig16", "sea")
 IDENTIFICATION = ("fig12", "fig17")
@@ -170,6 +173,7 @@ def figure(result: dict, system: System, fig: Figure | None = None) -> Figure:
     fig : Figure, optional
         The figure to draw into (e.g. pyplot's, to show it); a new one by default.
     """
+    from matplotlib.figure import Figure   # heavy: see the TYPE_CHECKING import
     fig = fig or Figure(figsize=(11, 6.5))
     fig.set_layout_engine("constrained")
     has_motion = HEAVE[0].column in result and PITCH[0].column in result

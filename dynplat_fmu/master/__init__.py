@@ -26,7 +26,12 @@ from .result import Result, ResultFile
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 DEFAULT_OUTPUT_INTERVAL = 2e-3  # s: resolves the platform's dynamics (its 1/1500 s step: every 3rd)
 MAX_STEPS = 2 ** 53  # beyond it t0 + k h no longer has a distinct double for every k
-__all__ = ["simulate", "Result", "recording_steps", "whole_steps", "DEFAULT_OUTPUT_INTERVAL", "SimulationError", "UserInputError", "Interrupted", "ALGORITHMS"]
+# The master's message thresholds: the lowest FMI status of an FMU message it prints (errors end
+# the run with their message, so they are never printed besides); "debug" adds the master's own
+# set-up lines (stepping order, time grid, recording).
+LOG_LEVELS = {"error": 5, "warning": 1, "info": 0, "debug": 0}
+__all__ = ["simulate", "Result", "recording_steps", "whole_steps", "DEFAULT_OUTPUT_INTERVAL", "SimulationError",
+           "UserInputError", "Interrupted", "TimedOut", "ALGORITHMS", "LOG_LEVELS"]
 
 
 class Interrupted(Exception):
@@ -36,6 +41,15 @@ class Interrupted(Exception):
     def __init__(self, signum: int, time: float):
         self.signal, self.time, self.partial = signum, time, None
         super().__init__(f"{signal.Signals(signum).name} at t = {time:.6g} s")
+
+
+class TimedOut(Exception):
+    """The run took longer than its `timeout` (wall-clock s) and was stopped between two
+    steps at simulated `time` s; `partial` as for Interrupted."""
+
+    def __init__(self, timeout: float, time: float):
+        self.timeout, self.time, self.partial = timeout, time, None
+        super().__init__(f"{timeout:g} s of wall-clock time at t = {time:.6g} s")
 
 
 def _seconds(value, what: str) -> float:
@@ -73,24 +87,39 @@ def whole_steps(duration: float, step: float, what: str, start: float | None = N
 
 class _StopRequests:
     """While active, SIGINT and SIGTERM are noted instead of raised, so that the signal never
-    lands inside an FMU's Python code; the time loop checks `received` between steps. Only
-    the main thread can install handlers: elsewhere the signals keep their handlers."""
+    lands inside an FMU's Python code, and so is the end of `timeout` wall-clock seconds (a
+    timer thread: no clock read per step); the time loop checks `received` between steps.
+    Only the main thread can install signal handlers: elsewhere the signals keep theirs."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    TIMEOUT = 0   # in `received`: the timeout expired (no signal has the number 0)
 
-    def __init__(self):
+    def __init__(self, timeout: float | None = None):
         self.received: list[int] = []
+        self.timeout = timeout
         self._previous = {}
+        self._timer = None
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             for signum in self.SIGNALS:
                 self._previous[signum] = signal.signal(signum, lambda n, frame: self.received.append(n))
+        if self.timeout is not None:
+            self._timer = threading.Timer(self.timeout, self.received.append, (self.TIMEOUT,))
+            self._timer.daemon = True
+            self._timer.start()
         return self
 
     def __exit__(self, *exc):
+        if self._timer is not None:
+            self._timer.cancel()
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
+
+    def stop(self, time: float) -> Exception:
+        """The exception that ends the run at simulated `time` s for the first request received."""
+        first = self.received[0]
+        return TimedOut(self.timeout, time) if first == self.TIMEOUT else Interrupted(first, time)
 
 
 def recording_steps(step: float, output_interval: float | None = None, decimation: int | None = None) -> int:
@@ -108,22 +137,25 @@ def recording_steps(step: float, output_interval: float | None = None, decimatio
     return max(1, math.floor(DEFAULT_OUTPUT_INTERVAL / step + 1e-6))
 
 
-def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_time: float | None = None,
-             step_size: float | None = None, parameters: dict | None = None, algorithm: str = "gauss-seidel",
-             record: list[str] | None = None, output_interval: float | None = None, decimation: int | None = None,
-             progress: bool = True, real_time: float | None = None, echo_log: bool = False) -> Result:
+def simulate(ssp: str | Path, output_file: str | Path | None = None, *, start_time: float | None = None,
+             stop_time: float | None = None, step_size: float | None = None, parameters: dict | None = None,
+             algorithm: str = "gauss-seidel", record: list[str] | None = None, output_interval: float | None = None,
+             decimation: int | None = None, progress: bool = True, real_time: float | None = None,
+             timeout: float | None = None, log_level: str = "warning", fmi_logging: bool = False,
+             fmu_dir: str | Path | None = None) -> Result:
     """Run a system; returns its Result (the recorded signals in memory) and, given
     `output_file`, writes them there (.parquet: Parquet, else fmpy's CSV; see result.py).
 
-    The time grid is t_k = t_0 + k h for k = 0 ... N, and t_stop - t_0 must be N whole steps
-    (UserInputError otherwise: the run neither passes the stop time nor stops short of it).
-    The result holds `record` (default: every connected output) every `output_interval` s or
-    every `decimation`-th step (see `recording_steps`; default 2 ms); `parameters`
-    {"Instance.variable": value} override the SSV bindings. The file replaces `output_file`
-    only when the run completes; a run that fails (SimulationError, naming the instance,
-    variable and time), is interrupted (Interrupted) or cannot write (UserInputError) leaves
-    an earlier file as it was and keeps its rows in <stem>.partial<suffix>, named by the
-    exception's `partial` or its message.
+    The time grid is t_k = t_0 + k h for k = 0 ... N (t_0: `start_time`, given to the FMUs in
+    fmi2SetupExperiment and as the first doStep's communication point), and t_stop - t_0 must
+    be N whole steps (UserInputError otherwise: the run neither passes the stop time nor stops
+    short of it). The result holds `record` (default: every connected output) every
+    `output_interval` s or every `decimation`-th step (see `recording_steps`; default 2 ms);
+    `parameters` {"Instance.variable": value} override the SSV bindings. The file replaces
+    `output_file` only when the run completes; a run that fails (SimulationError, naming the
+    instance, variable and time), is interrupted (Interrupted), runs out of its `timeout`
+    (TimedOut) or cannot write (UserInputError) leaves an earlier file as it was and keeps its
+    rows in <stem>.partial<suffix>, named by the exception's `partial` or its message.
 
     Parameters
     ----------
@@ -132,8 +164,10 @@ def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_tim
     output_file : str or Path, optional
         Where to write the result (.parquet: Parquet, else fmpy's CSV with a
         <stem>.parameters.json beside it); None keeps it in memory only.
+    start_time : float, optional
+        Start time t_0, s; None takes the SSD's DefaultExperiment (the product's: 0).
     stop_time : float, optional
-        Stop time, s; None takes the SSD's DefaultExperiment.
+        Stop time, s, after the start time; None takes the SSD's DefaultExperiment.
     step_size : float, optional
         Communication step h, s; None takes the SSD's (the product's 1/1500 s).
     parameters : dict, optional
@@ -150,21 +184,37 @@ def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_tim
         Show a progress line on a terminal (stderr).
     real_time : float, optional
         Pace the run at this many simulated seconds per wall-clock second; None: as fast as possible.
-    echo_log : bool
-        Print every FMU log message (else only warnings; errors are raised).
+    timeout : float, optional
+        Wall-clock s from when the SSP is read; the run is then stopped between two steps
+        (TimedOut). None: no limit.
+    log_level : str
+        The lowest messages printed (stdout), a key of LOG_LEVELS: "error" (none: an FMU's error
+        ends the run with its message), "warning" (default: the FMUs' warnings), "info" (every FMU
+        message), "debug" (also the master's time grid, recording and stepping order).
+    fmi_logging : bool
+        Instantiate the FMUs with loggingOn and enable all their log categories
+        (fmi2SetDebugLogging): what they log with status OK reaches the master, shown from
+        log_level "info".
+    fmu_dir : str or Path, optional
+        Where an FMU the SSP does not hold is (an SSD folder's): fmu_dir/<source file name>.
     """
     started = time.perf_counter()
     if algorithm not in ALGORITHMS:
         raise UserInputError(f"unknown algorithm {algorithm!r}; choose {' or '.join(ALGORITHMS)}")
     if real_time is not None and not (isinstance(real_time, numbers.Real) and 0 < real_time < math.inf):
         raise UserInputError(f"the real-time factor must be a positive finite number, not {real_time!r}")
-    with read_ssp(ssp) as loaded, _StopRequests() as stop_requests:
+    if timeout is not None and not (isinstance(timeout, numbers.Real) and 0 < timeout < math.inf):
+        raise UserInputError(f"the timeout must be a positive finite number of seconds, not {timeout!r}")
+    if log_level not in LOG_LEVELS:
+        raise UserInputError(f"unknown log level {log_level!r}; choose {', '.join(LOG_LEVELS)}")
+    with read_ssp(ssp, fmu_dir=fmu_dir) as loaded, _StopRequests(timeout) as stop_requests:
         system = loaded.system
-        if stop_time is not None or step_size is not None:
-            system = dataclasses.replace(system, stop_time=system.stop_time if stop_time is None else stop_time,
-                                         step_size=system.step_size if step_size is None else step_size)
+        given = {name: value for name, value in (("start_time", start_time), ("stop_time", stop_time),
+                                                 ("step_size", step_size)) if value is not None}
+        if given:
+            system = dataclasses.replace(system, **given)
             loaded.system = system
-        t0, h = system.start_time, system.step_size
+        t0, h = _seconds(system.start_time, "start time"), system.step_size
         steps = whole_steps(_seconds(system.stop_time, "stop time") - t0, h, "stop time", t0)
         file = ResultFile(Path(output_file)) if output_file is not None else None
         recorder = Recorder(steps, recording_steps(h, output_interval, decimation), file)
@@ -180,17 +230,17 @@ def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_tim
         except OSError as e:
             raise UserInputError(f"cannot write the result {output_file}: {e.strerror or e}") from None
         try:
-            execution = Execution(loaded, parameters, record, echo_log)
+            execution = Execution(loaded, parameters, record, LOG_LEVELS[log_level], fmi_logging)
         except BaseException:
             if file is not None:
                 file.keep_partial(None)
             raise
         try:
-            _run(execution, recorder, algorithm, steps, progress, real_time, stop_requests)
+            _run(execution, recorder, algorithm, steps, progress, real_time, stop_requests, log_level == "debug")
             done = result(execution)
             if file is not None:
                 file.commit(done)
-        except (SimulationError, Interrupted) as e:
+        except (SimulationError, Interrupted, TimedOut) as e:
             e.partial = file and file.keep_partial(result(execution))
             raise
         except OSError as e:  # the result cannot be written: a full disk, a lost mount
@@ -208,10 +258,14 @@ def simulate(ssp: str | Path, output_file: str | Path | None = None, *, stop_tim
 
 
 def _run(execution: Execution, recorder: Recorder, algorithm: str, steps: int, progress: bool,
-         real_time: float | None, stop_requests: _StopRequests) -> None:
+         real_time: float | None, stop_requests: _StopRequests, debug: bool) -> None:
     system, instances = execution.system, execution.instances
     order = stepping_order(system, {n for n, i in instances.items() if i.end_sampled},
                            {n: i.feedthrough for n, i in instances.items()})
+    if debug:
+        print(f"[debug] master: t = {system.start_time!r} .. {system.stop_time!r} s, {steps} steps of "
+              f"{system.step_size!r} s, recording 1 in {recorder.decimation}; {algorithm} order "
+              f"{', '.join(order)}")
     stepper = ALGORITHMS[algorithm](order)
     observers = [recorder]
     if progress and Progress().enabled:  # a display only on a terminal: no per-step call otherwise
@@ -229,7 +283,7 @@ def _run(execution: Execution, recorder: Recorder, algorithm: str, steps: int, p
             started.append(observer)
         for k in range(steps):
             if received:
-                raise Interrupted(received[0], execution.time)
+                raise stop_requests.stop(execution.time)
             t = t0 + k * h
             execution.time = t
             events.before_step(execution, t)

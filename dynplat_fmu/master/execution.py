@@ -139,9 +139,9 @@ def _convert(source, target, where: str):
 class _Messages:
     """One logger for all instances (fmpy's C proxy keeps a single Python callback)."""
 
-    def __init__(self, echo):
+    def __init__(self, lowest_shown: int):
         self.last: dict[str, str] = {}
-        self.echo = echo
+        self.lowest_shown = lowest_shown
         self.callback = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks = host.callback_functions(self.callback)
 
@@ -152,7 +152,7 @@ class _Messages:
         text = text.removeprefix(f"{name}: ")
         if status >= 2:
             self.last[name] = text
-        if status == 1 or self.echo:
+        elif status >= self.lowest_shown:
             self.echo_message(name, status, text)
 
     def echo_message(self, name, status, text):
@@ -201,14 +201,17 @@ class Execution:
         loaded: a reader.LoadedSystem (the System and where its FMUs are).
         overrides: {"Instance.variable": value} applied after the SSV bindings.
         record: "Instance.variable" names to record (None: every output).
-        echo_log: print every FMU log message (else only warnings; errors are raised as
-            SimulationError with the FMU's message).
+        lowest_shown: the lowest FMI status of the FMU messages printed (1: warnings, 0: all;
+            errors are never printed: they are raised as SimulationError with the FMU's message).
+        fmi_logging: instantiate with loggingOn and every log category enabled.
     """
 
-    def __init__(self, loaded, overrides: dict | None = None, record: list[str] | None = None, echo_log=False):
+    def __init__(self, loaded, overrides: dict | None = None, record: list[str] | None = None, lowest_shown=1,
+                 fmi_logging=False):
         self.system: System = loaded.system
         self.units = loaded.units
-        self.messages = _Messages(echo_log)
+        self.messages = _Messages(lowest_shown)
+        self.fmi_logging = fmi_logging
         self.time = self.system.start_time
         self.step_index = 0
         self._c_time, self._c_step = ctypes.c_double(), ctypes.c_double()  # advance()'s arguments
@@ -401,9 +404,12 @@ class Execution:
         t0, stop = self.system.start_time, self.system.stop_time
         for inst in self.instances.values():
             try:
-                host.instantiate(inst.fmu, self.messages.callbacks)
+                host.instantiate(inst.fmu, self.messages.callbacks, self.fmi_logging)
             except host.InstantiationError:
                 raise SimulationError(inst.name, t0, "fmi2Instantiate failed", self.messages.take(inst.name)) from None
+            if self.fmi_logging:  # no categories: all of them (FMI 2.0, fmi2SetDebugLogging)
+                self.check(inst, inst.fmu.dll.fmi2SetDebugLogging(inst.fmu.component, fmi2True, 0, None),
+                           "fmi2SetDebugLogging")
             inst.prepare(self._c_time, self._c_step)
             inst.fmu.fmi2SetupExperiment(inst.fmu.component, 0, 0.0, t0, fmi2True, stop)
         self._row_arguments = [self._reader(inst, type_, vrs) for inst, type_, vrs, _ in self._row_plan]

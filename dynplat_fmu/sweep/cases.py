@@ -10,8 +10,6 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pandas as pd
-
 SEED_PARAMETER = "BaseMotion.seed"
 _NAME = re.compile(r"^[A-Za-z_][\w]*\.[A-Za-z_][\w.\[\]]*$")
 
@@ -121,6 +119,7 @@ def read_table(path: str | Path) -> list[dict]:
     path = Path(path)
     if not path.is_file():
         raise CaseError(f"no such case table: {path}")
+    import pandas as pd   # heavy: imported by a case table only, not at the command line's start-up
     try:
         frame = pd.read_parquet(path) if path.suffix.lower() in (".parquet", ".pq") else pd.read_csv(path)
     except Exception as e:  # noqa: BLE001 - pandas' and pyarrow's many parse errors: one line

@@ -26,14 +26,15 @@ from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-
-import dask
-from distributed import Client, KilledWorker, LocalCluster, as_completed
+from typing import TYPE_CHECKING
 
 from ..api import simulate
 from ..master import whole_steps
 from ..ssp.model import System
 from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, WALL, WARNINGS, WORKER, ResultTable, case_key, identity
+
+if TYPE_CHECKING:   # distributed is imported by a sweep only, not at the command line's start-up
+    from distributed import Client
 
 SERIES = "series"        # the row's decimated time series (CSV text), written to the series folder
 RETRIES = 1              # resubmissions of a case whose worker died
@@ -102,6 +103,8 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
 def cluster(workers: int | None = None, scheduler: str | None = None):
     """A Client of an existing scheduler (`scheduler` address) or of an embedded LocalCluster
     of `workers` processes (default: one per core) with one thread each."""
+    import dask   # heavy: imported by a sweep only, not at the command line's start-up
+    from distributed import Client, LocalCluster
     if scheduler is not None:
         with Client(scheduler, timeout="30s") as client:
             yield client
@@ -212,6 +215,7 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
         <series_dir>/<case key>.csv.
     progress : the terminal bar (None: when stderr is a terminal).
     """
+    from distributed import KilledWorker, as_completed   # heavy: imported by a sweep only
     started = time.perf_counter()
     ssp = Path(ssp)
     system, guids = prepare(ssp, cases, stop_time, step_size)

@@ -19,16 +19,18 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-from matplotlib.figure import Figure
 
 from ..core.base_motion import jonswap_spectrum
 from ..fmi.registry import slave_class
 from ..ssp.model import System
 from .cases import grid
 from .store import OK, STATUS
+
+if TYPE_CHECKING:   # pandas is imported by an operability run only, not at the command line's start-up
+    import pandas as pd
 
 HS, TP, SEED = "BaseMotion.Hs", "BaseMotion.Tp", "BaseMotion.seed"
 PRESET = {"BaseMotion.mode": 2, "BaseMotion.heave_significant_amplitude": 0.0, "BaseMotion.pitch_rms": 0.0}
@@ -109,6 +111,7 @@ def cell_table(frame: pd.DataFrame, limits: Limits) -> pd.DataFrame:
                                     or row["pitch RMS max over seeds [deg]"] <= limits.pitch_rms)
                                and row["stroke alarm max [%]"] <= limits.alarm_share)
         out.append(row)
+    import pandas as pd   # heavy: see the TYPE_CHECKING import
     return pd.DataFrame(out)
 
 
@@ -129,6 +132,7 @@ def _grid_of(cells: pd.DataFrame, column: str):
 def heatmaps(cells: pd.DataFrame, limits: Limits, path: str | Path) -> Path:
     """The PNG of the cell table's maps over Tp (x) and Hs (y), full scale, the operability
     boundary (where the limits are reached) drawn on each; the limits in the title."""
+    from matplotlib.figure import Figure   # heavy: imported by a drawing only
     figure = Figure(figsize=(16, 7.5), layout="constrained")
     axes = figure.subplots(2, 4)
     hs, tp, operable = _grid_of(cells, "operable")

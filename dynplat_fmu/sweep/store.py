@@ -10,12 +10,15 @@ import hashlib
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
 from fmpy import read_model_description
 
 from ..ssp.model import System
 from ..ssp.reader import read_ssp
+
+if TYPE_CHECKING:   # pandas is imported by a sweep only, not at the command line's start-up
+    import pandas as pd
 
 KEY = "case"
 # The columns every row has, before the parameters and the metrics.
@@ -61,6 +64,7 @@ class ResultTable:
             if not resume:
                 raise FileExistsError(17, "the result table exists: continue it with --resume or remove it",
                                       str(self.path))
+            import pandas as pd   # heavy: see the TYPE_CHECKING import
             self.rows = pd.read_parquet(self.path).to_dict("records")
 
     @property
@@ -73,6 +77,7 @@ class ResultTable:
         self._write()
 
     def frame(self) -> pd.DataFrame:
+        import pandas as pd   # heavy: see the TYPE_CHECKING import
         return pd.DataFrame(self.rows)
 
     def _write(self) -> None:

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dynplat_fmu.master import SimulationError, UserInputError, simulate
+from dynplat_fmu.master import SimulationError, TimedOut, UserInputError, simulate
+from dynplat_fmu.master import execution
 from dynplat_fmu.metrics import load
 from dynplat_fmu.scenarios import component
 from dynplat_fmu.ssp.model import Connection, Event, LinearTransformation
@@ -223,6 +224,54 @@ def test_a_whole_number_of_steps_ends_on_the_stop_time(loop_ssp, tmp_path):
     """0.06 s at 0.03 s: two steps, the last row at the stop time (to the grid's rounding)."""
     t = simulate(loop_ssp, stop_time=0.06, step_size=0.03, progress=False)["time"]
     assert len(t) == 3 and t[-1] == pytest.approx(0.06, abs=1e-15)
+
+
+def test_the_start_time_is_the_fmus_time(loop_ssp):
+    """From t_0 = 0.5 s the grid is t_0 + k h and the BaseMotion's sine is at t (its
+    fmi2SetupExperiment start and first communication point), not at t - t_0."""
+    t0 = 0.5
+    result = simulate(loop_ssp, start_time=t0, stop_time=t0 + 30 * H, decimation=1, progress=False)
+    np.testing.assert_array_equal(result["time"], t0 + np.arange(31) * H)
+    np.testing.assert_allclose(result["BaseMotion.y"], 0.01 * np.sin(6 * result["time"]), rtol=0, atol=1e-15)
+    assert result.metadata()["start_time"] == t0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"start_time": 0.2}, "the stop time 0.2 s must be after the start time 0.2 s"),
+    ({"start_time": math.nan}, "the start time must be a finite number"),
+    ({"timeout": 0}, "the timeout must be a positive finite number"),
+    ({"log_level": "loud"}, "unknown log level 'loud'; choose error, warning, info, debug"),
+])
+def test_bad_start_timeout_and_log_level_are_refused(loop_ssp, tmp_path, kwargs, message):
+    with pytest.raises(UserInputError, match=message):
+        simulate(loop_ssp, tmp_path / "r.csv", progress=False, **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_timeout_stops_between_steps_and_keeps_the_rows(loop_ssp, tmp_path):
+    result = tmp_path / "r.csv"
+    with pytest.raises(TimedOut) as stopped:
+        simulate(loop_ssp, result, stop_time=1e4, decimation=1, timeout=1.0, progress=False)
+    rows = load(stopped.value.partial)
+    assert not result.exists() and 0 < stopped.value.time < 1e4
+    assert rows["time"][-1] == pytest.approx(stopped.value.time, abs=1e-9)   # every step computed is kept
+
+
+def test_fmi_logging_turns_the_fmus_logging_on(loop_ssp, monkeypatch, capsys):
+    """loggingOn at fmi2Instantiate and every category by fmi2SetDebugLogging, which each FMU
+    accepts; "debug" prints the master's time grid and stepping order."""
+    instantiated, checked = [], []
+    instantiate, check = execution.host.instantiate, execution.Execution.check
+    monkeypatch.setattr(execution.host, "instantiate", lambda fmu, callbacks, logging_on=False: (
+        instantiated.append(logging_on), instantiate(fmu, callbacks, logging_on))[1])
+    monkeypatch.setattr(execution.Execution, "check", lambda self, inst, status, what, variable=None: (
+        checked.append((inst.name, what, status)), check(self, inst, status, what, variable))[1])
+    simulate(loop_ssp, stop_time=10 * H, decimation=2, progress=False, fmi_logging=True, log_level="debug")
+    assert instantiated == [True] * 3
+    assert [(name, status) for name, what, status in checked if what == "fmi2SetDebugLogging"] == [
+        ("BaseMotion", 0), ("Platform", 0), ("ControlSum", 0)]
+    assert (f"[debug] master: t = 0.0 .. {10 * H!r} s, 10 steps of {H!r} s, recording 1 in 2; gauss-seidel order "
+            "BaseMotion, Platform, ControlSum") in capsys.readouterr().out
 
 
 # ---- repeated runs in one process --------------------------------------------------------------------

@@ -1,8 +1,13 @@
 """The dynplat command line and the generated README tables."""
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
 
 from dynplat_fmu.export.readme_tables import update_readme
 
@@ -46,6 +51,13 @@ def test_simulate_metrics_and_plot_from_the_command_line(scenario_archive, tmp_p
     assert png.stat().st_size > 10000
     out = run_cli("metrics", str(result), "--scenario", "fig10")
     assert out.returncode == 1 and "PASS  1-5 s sink rate" in out.stdout and "FAIL  12-20 s heave" in out.stdout
+    # in % of the base's, as the README's results table
+    data = read_csv(str(result))
+    window = (data["time"] >= 12 - 1e-9) & (data["time"] <= 20 + 1e-9)
+    share = 100 * np.ptp(data["Platform.x"][window]) / np.ptp(data["BaseMotion.y"][window])
+    line = next(x for x in out.stdout.splitlines() if x.startswith("FAIL  12-20 s heave p-p"))
+    printed = re.fullmatch(r"FAIL  12-20 s heave p-p, of the base's: (\S+) % \(limit 1 %\)", line)
+    assert printed and float(printed.group(1)) == pytest.approx(share, rel=1e-3)
     short = tmp_path / "short.csv"
     assert run_cli("simulate", str(ssp), "--stop-time", "1", "--output-file", str(short)).returncode == 0
     out = run_cli("metrics", str(short), "--scenario", "fig10")

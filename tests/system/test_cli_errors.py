@@ -23,8 +23,9 @@ import pytest
 from dynplat_fmu.scenarios import component
 from dynplat_fmu.ssp.model import Connection
 from dynplat_fmu.ssp.writer import pack_ssp, without_unconnected_inputs
-from archives import loop_system, rewritten
+from archives import H, loop_system, rewritten
 
+REPO = Path(__file__).resolve().parents[2]
 OLD = b'"time","old"\n0.0,1.0\n'   # an earlier result that must survive
 
 
@@ -116,6 +117,14 @@ SHORT = ("--stop-time", "0.05", "--no-progress")
     ((*SHORT, "--real-time", "0"), "real-time factor must be a positive finite number"),
     ((*SHORT, "--real-time", "nan"), "real-time factor must be a positive finite number"),
     ((*SHORT, "--decimation", "2", "--output-interval", "0.002"), "not allowed with argument"),
+    ((*SHORT, "--start-time", "0.05"), r"the stop time 0\.05 s must be after the start time 0\.05 s"),
+    ((*SHORT, "--start-time", "1"), r"the stop time 0\.05 s must be after the start time 1 s"),
+    ((*SHORT, "--start-time", "nan"), "start time must be a finite number"),
+    ((*SHORT, "--start-time", "later"), "argument --start-time: invalid float value"),
+    ((*SHORT, "--timeout", "0"), "timeout must be a positive finite number"),
+    ((*SHORT, "--timeout", "nan"), "timeout must be a positive finite number"),
+    ((*SHORT, "--timeout", "soon"), "argument --timeout: invalid float value"),
+    ((*SHORT, "--log-level", "loud"), "argument --log-level: invalid choice: 'loud'"),
     # values the FMU itself refuses while the system is set up (its declared range, its checks)
     ((*SHORT, "--set", "Platform.n_substeps=100000000"), "n_substeps = 100000000 is above its maximum"),
     ((*SHORT, "--set", "Platform.M_P=-1"), "M_P = -1.0 is below its minimum 0.0"),
@@ -140,6 +149,37 @@ def test_bad_systems_are_refused(archives, tmp_path, case, message):
     result.write_bytes(OLD)
     assert_one_line(cli("simulate", archives[case], "--output-file", result, *SHORT), 2, message)
     assert result.read_bytes() == OLD and os.listdir(tmp_path) == ["r.csv"]
+
+
+def test_an_ssd_folder_without_its_fmus(tmp_path):
+    """ssp/fig16 holds no FMUs: --fmu-dir names where they are, and a folder without them is
+    the user's mistake, for simulate and for info --parameters."""
+    missing = tmp_path / "no_fmus"
+    message = (r"the FMU 'resources/BaseMotion\.fmu' is missing \(looked for .*ssp/fig16/resources/BaseMotion\.fmu "
+               rf"and {re.escape(str(missing))}/BaseMotion\.fmu\)")
+    assert_one_line(cli("simulate", REPO / "ssp" / "fig16", "--fmu-dir", missing, "--output-file", tmp_path / "r.csv",
+                        *SHORT), 2, message)
+    assert_one_line(cli("info", REPO / "ssp" / "fig16", "--parameters", "--fmu-dir", missing), 2, message)
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_timeout_stops_with_one_line_and_keeps_the_rows(archives, tmp_path):
+    """--timeout 2: the run stops between two steps after 2 s of wall-clock time, exit 124; the
+    earlier result stays, the rows so far are a complete CSV beside it."""
+    result = tmp_path / "r.csv"
+    result.write_bytes(OLD)
+    out = cli("simulate", archives["loop"], "--output-file", result, "--stop-time", "200", "--no-progress",
+              "--every-step", "--timeout", "2")
+    assert_one_line(out, 124, r"stopped by --timeout after 2 s of wall-clock time at t = \S+ s; the rows computed "
+                              r"before are in .*r\.partial\.csv; no result written")
+    assert result.read_bytes() == OLD
+    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.partial.csv", "r.partial.parameters.json"]
+    header, *rows = (tmp_path / "r.partial.csv").read_text().splitlines()
+    times = [float(row.split(",")[0]) for row in rows]
+    assert all(row.count(",") == header.count(",") for row in rows) and len(rows) > 10
+    assert times == pytest.approx([k * H for k in range(len(rows))], abs=1e-9)
+    t_end = float(re.search(r"at t = (\S+) s", out.stderr).group(1))
+    assert times[-1] == pytest.approx(t_end, rel=5e-6) and t_end < 200   # the message has 6 digits
 
 
 def test_output_places_that_cannot_be_written(archives, tmp_path):
