@@ -129,3 +129,20 @@ def test_a_reader_that_goes_away_ends_quietly(scenario_archive, tmp_path, args):
     run.stdout.close()   # the reader is gone before the command writes
     stderr = run.stderr.read().decode()
     assert run.wait(timeout=300) == 1 and stderr == ""
+
+
+def test_log_level_is_the_masters_threshold(scenario_archive, tmp_path):
+    """At a 0.01 s step the Platform lowers its 200 Hz anti-aliasing filters to 0.9 x Nyquist
+    with one fmi2Warning each: printed from "warning" (the default) down, not at "error";
+    "debug" adds the master's time grid. --fmi-logging (loggingOn, all categories) runs too."""
+    common = ("simulate", scenario_archive("fig16"), "--step-size", "0.01", *SHORT, "--output-file", tmp_path / "r.csv")
+    lowered = "[warning] Platform: anti-aliasing filter of F1 cut-off 200 Hz lowered to 45 Hz (0.9 x Nyquist)"
+    shown = {}
+    for level in ("error", "warning", "info", "debug"):
+        out = cli(*common, "--log-level", level, "--fmi-logging")
+        assert out.returncode == 0, out.stderr
+        shown[level] = out.stdout
+    assert "[warning]" not in shown["error"] and all(lowered in shown[k] for k in ("warning", "info", "debug"))
+    assert "[debug] master: t = 0.0 .. 0.05 s, 5 steps of 0.01 s" in shown["debug"]
+    assert "[debug]" not in shown["info"]
+    assert lowered in cli(*common).stdout
