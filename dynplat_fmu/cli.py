@@ -262,7 +262,7 @@ def _vessel(args) -> None:
         if not path.exists():
             raise UserError(f"no such {what}: {path}")
     options = SwapOptions(parse_mapping(args.map), args.lever_x, args.lever_z, args.orientation, args.heave,
-                          args.pitch, args.scale, args.signal, args.name)
+                          args.pitch, args.scale, args.signal, args.name, args.froude)
     output = Path(args.output or f"{ssp.stem}_{vendor.stem}.ssp")
     for line in swap_vessel(ssp, vendor, output, options, Path(args.fmu_dir)):
         print(line)
@@ -296,6 +296,10 @@ def _add_vessel(commands) -> None:
                              "angles kept. Lengths only: a co-simulation cannot compress your time axis, so periods "
                              "stay full scale (a Froude scale, time / sqrt(LAMBDA), is BaseMotion's sea or CSV "
                              "replay mode: docs/vendor_vessel.md 'Scale')")
+    vessel.add_argument("--froude", type=float, metavar="LAMBDA",
+                        help="instead of the swap, run your FMU alone for the scenario's duration x sqrt(LAMBDA) and "
+                             "have BaseMotion replay its motion Froude-scaled (lengths / LAMBDA, time / sqrt(LAMBDA), "
+                             "angles kept; the table travels in the archive): docs/vendor_vessel.md 'Scale'")
     vessel.add_argument("--signal", choices=tuple(SIGNALS), default="clean",
                         help="clean: a simulator's output (history 4, base_point true; default); measured: an MRU's "
                              "(the adapter's defaults, less noise gain)")

@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import bisect
 import csv
+import io
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Iterable, NamedTuple, Sequence
 
 import numpy as np
 
+from .declare import check, quantity
 from .kinematics import lengths
 from .parameters import PlatformParameters
 
@@ -168,6 +171,17 @@ class SumOfSines:
 
 # --------------------------------------------------------------------------- irregular sea
 
+@dataclass
+class SeaRanges:
+    """The IrregularSea settings with a range, each declared once (core/declare.py): the
+    source checks them and the BaseMotion FMU's ports declare them (fmi/base_motion.py)."""
+    froude_scale: float = quantity(58.0, "1", "Froude scale factor lambda (1 = full scale)", min=1.0)
+    components: int = quantity(200, "1", "number of wave components", min=1)
+    heave_significant_amplitude: float = quantity(
+        0.020, "m", "target 2 RMS of the base heave at model scale (0 = from the RAO)", min=0.0)
+    pitch_rms: float = quantity(math.radians(1.5), "rad", "target RMS of the base pitch (0 = from the RAO)", min=0.0)
+
+
 def _jonswap_shape(x, gamma: float):
     """JONSWAP shape in x = omega/omega_p: x^-5 exp(-5/4 x^-4) gamma^r, sigma 0.07 / 0.09."""
     x = np.asarray(x, dtype=float)
@@ -262,18 +276,17 @@ class IrregularSea:
     BAND = (0.5, 4.0)
 
     def __init__(self, *, significant_wave_height: float = 2.5, peak_period: float = 8.0,
-                 gamma: float = 3.3, vessel_length: float = 50.0, froude_scale: float = 58.0,
-                 seed: int = 1, components: int = 200,
-                 heave_significant_amplitude: float = 0.020,
-                 pitch_rms: float = math.radians(1.5),
+                 gamma: float = 3.3, vessel_length: float = 50.0,
+                 froude_scale: float = SeaRanges.froude_scale, seed: int = 1,
+                 components: int = SeaRanges.components,
+                 heave_significant_amplitude: float = SeaRanges.heave_significant_amplitude,
+                 pitch_rms: float = SeaRanges.pitch_rms,
                  heave_natural_period: float | None = None,
                  pitch_natural_period: float | None = None,
                  heave_damping_ratio: float = 0.25, pitch_damping_ratio: float = 0.2):
-        if vessel_length <= 0.0 or froude_scale < 1.0 or int(components) < 1:
-            raise ValueError("IrregularSea needs vessel_length > 0 m, froude_scale >= 1 and "
-                             "components >= 1")
-        if heave_significant_amplitude < 0.0 or pitch_rms < 0.0:
-            raise ValueError("target heave_significant_amplitude and pitch_rms must be >= 0")
+        if vessel_length <= 0.0:
+            raise ValueError(f"IrregularSea needs vessel_length > 0 m, not {vessel_length!r}")
+        check(SeaRanges(froude_scale, components, heave_significant_amplitude, pitch_rms), "IrregularSea:")
         default_period = 2.22 * math.sqrt(vessel_length / GRAVITY)
         self.significant_wave_height = float(significant_wave_height)
         self.peak_period = float(peak_period)
@@ -360,19 +373,22 @@ class CsvMotion:
     zero there; record the motion starting and ending at rest to avoid that.)
 
     Args:
-        path: the CSV file.
+        path: the CSV file (unused when `table` is given).
+        table: the CSV's text itself, for a table that travels as a parameter value inside
+            an SSP rather than as a file beside it (`dynplat vessel --froude`).
 
-    Raises ValueError naming the file and the row or column for a missing file, no
-    `time` column, fewer than two rows, a non-numeric or non-finite value, or a time
-    that does not increase.
+    Raises ValueError naming the file (or the table) and the row or column for a missing
+    file, no `time` column, fewer than two rows, a non-numeric or non-finite value, or a
+    time that does not increase.
     """
 
     COLUMNS = {"y": ("y", "BaseMotion.y"), "phi": ("phi", "BaseMotion.phi")}
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path = "", table: str | None = None):
         self.path = Path(path)
+        self._label = f"base-motion CSV '{self.path}'" if table is None else "base-motion CSV table"
         from scipy.interpolate import CubicSpline  # here: only the recorded-motion mode needs it
-        time, dofs = self._read()
+        time, dofs = self._read(table)
         self.start, self.end = float(time[0]), float(time[-1])  # s
         spline = CubicSpline(time, np.column_stack(dofs), bc_type="not-a-knot")
         # Per interval (c3, c2, c1, c0) for y then phi: evaluated in plain Python below,
@@ -383,18 +399,20 @@ class CsvMotion:
                         for i in range(c.shape[1])]
         self._end_y, self._end_phi = (float(v) for v in spline(self.end))
 
-    def _read(self):
-        try:
-            with open(self.path, newline="", encoding="utf-8-sig") as f:
-                rows = list(csv.reader(f))
-        except OSError as e:
-            message = f"base-motion CSV '{self.path}': cannot read ({e.strerror})"
-            raise ValueError(message) from None
+    def _read(self, table: str | None):
+        if table is not None:
+            rows = list(csv.reader(io.StringIO(table, newline="")))
+        else:
+            try:
+                with open(self.path, newline="", encoding="utf-8-sig") as f:
+                    rows = list(csv.reader(f))
+            except OSError as e:
+                raise ValueError(f"{self._label}: cannot read ({e.strerror})") from None
         if not rows:
-            raise ValueError(f"base-motion CSV '{self.path}' is empty")
+            raise ValueError(f"{self._label} is empty")
         header = [name.strip() for name in rows[0]]
         if "time" not in header:
-            raise ValueError(f"base-motion CSV '{self.path}': no 'time' column in header "
+            raise ValueError(f"{self._label}: no 'time' column in header "
                              f"{header}")
         columns = {"time": header.index("time")}
         for dof, names in self.COLUMNS.items():
@@ -402,7 +420,7 @@ class CsvMotion:
             if found:
                 columns[dof] = header.index(found[0])
         if len(columns) == 1:
-            raise ValueError(f"base-motion CSV '{self.path}': none of the columns 'y', 'phi' "
+            raise ValueError(f"{self._label}: none of the columns 'y', 'phi' "
                              f"in header {header}")
         data = {name: [] for name in columns}
         for line, row in enumerate(rows[1:], start=2):
@@ -413,18 +431,18 @@ class CsvMotion:
                 try:
                     value = float(cell)
                 except ValueError:
-                    raise ValueError(f"base-motion CSV '{self.path}', line {line}, column "
+                    raise ValueError(f"{self._label}, line {line}, column "
                                      f"'{header[index]}': '{cell}' is not a number") from None
                 if not math.isfinite(value):
-                    raise ValueError(f"base-motion CSV '{self.path}', line {line}, column "
+                    raise ValueError(f"{self._label}, line {line}, column "
                                      f"'{header[index]}': value {cell} is not finite")
                 data[name].append((line, value))
         time = data["time"]
         if len(time) < 2:
-            raise ValueError(f"base-motion CSV '{self.path}': needs at least two data rows")
+            raise ValueError(f"{self._label}: needs at least two data rows")
         for (_, t0), (line, t1) in zip(time[:-1], time[1:]):
             if not t1 > t0:
-                raise ValueError(f"base-motion CSV '{self.path}', line {line}: time {t1:g} s "
+                raise ValueError(f"{self._label}, line {line}: time {t1:g} s "
                                  f"does not increase (previous {t0:g} s)")
         zeros = [0.0] * len(time)
         dofs = [[v for _, v in data[dof]] if dof in data else zeros for dof in self.COLUMNS]
@@ -591,6 +609,16 @@ class _RateCheck:
                 "the base motion is reconstructed from both.")
 
 
+@dataclass
+class AdapterRanges:
+    """The VesselAdapter settings with a range, each declared once (core/declare.py): the
+    adapter checks them and the VesselAdapter FMU's ports declare them (fmi/base_motion.py)."""
+    bandwidth: float = quantity(20.0, "rad/s", "bandwidth of the filter that blends vendor updates", min=0.0,
+                                min_exclusive=True)
+    history: int = quantity(3, "1", "vendor updates fitted when rates are used", min=1)
+    position_history: int = quantity(4, "1", "vendor updates fitted with positions only", min=1)
+
+
 # What the adapter assumes of the Platform it feeds (it cannot see the Platform's parameters).
 _PLATFORM = PlatformParameters()
 _NOMINAL = lengths(0.0, 0.0, 0.0, 0.0, _PLATFORM.R, _PLATFORM.a, _PLATFORM.h)
@@ -654,13 +682,12 @@ class VesselAdapter:
     """
 
     def __init__(self, *, lever_x: float = 0.0, lever_z: float = 0.0, orientation: int = 1,
-                 bandwidth: float = 20.0, history: int = 3, position_history: int = 4,
-                 base_point: bool = False):
+                 bandwidth: float = AdapterRanges.bandwidth, history: int = AdapterRanges.history,
+                 position_history: int = AdapterRanges.position_history, base_point: bool = False):
         if orientation not in (1, -1):
             raise ValueError(f"orientation must be +1 (actuator 2 to the bow) or -1 (to the "
                              f"stern), not {orientation}")
-        if bandwidth <= 0.0 or history < 1 or position_history < 1:
-            raise ValueError("bandwidth must be > 0 rad/s, history and position_history >= 1")
+        check(AdapterRanges(bandwidth, history, position_history), "VesselAdapter:")
         self.lever_x, self.lever_z = float(lever_x), float(lever_z)
         self.orientation = int(orientation)
         self.history, self.position_history = int(history), int(position_history)

@@ -2,12 +2,22 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
-from ..core.base_motion import CsvMotion, IrregularSea, SineMotion, SumOfSines, VesselAdapter
-from .ports import BASE_MOTION, BOOLEAN, INTEGER, STRING, input_, output, parameter
+from ..core.base_motion import (AdapterRanges, CsvMotion, IrregularSea, SeaRanges, SineMotion, SumOfSines,
+                                VesselAdapter)
+from .ports import BASE_MOTION, BOOLEAN, INTEGER, REAL, STRING, input_, output, parameter
 from .slave import DynplatSlave
 
 MOTION_OUTPUTS = tuple(output(*port) for port in BASE_MOTION)
+
+
+def _declared(name: str, ranges, field: str, mode: str = "", type: str = REAL):
+    """The parameter port `name` of the core's declaration `field` of `ranges` (SeaRanges,
+    AdapterRanges): default, unit, description (after `mode`) and min/max as the core checks them."""
+    f = next(f for f in fields(ranges) if f.name == field)
+    m = f.metadata
+    return parameter(name, f.default, m["unit"], mode + m["description"], type=type, min=m["min"], max=m["max"])
 
 
 class BaseMotionSlave(DynplatSlave):
@@ -32,15 +42,15 @@ class BaseMotionSlave(DynplatSlave):
         parameter("Tp", 8.0, "s", "sea mode: peak period, full scale"),
         parameter("gamma", 3.3, "1", "sea mode: JONSWAP peak enhancement factor"),
         parameter("vessel_length", 50.0, "m", "sea mode: waterline length of the vessel, full scale"),
-        parameter("froude_scale", 58.0, "1", "sea mode: Froude scale factor lambda (1 = full scale)", min=1.0),
-        parameter("heave_significant_amplitude", 0.020, "m",
-                  "sea mode: target 2 RMS of the base heave at model scale (0 = from the RAO)", min=0.0),
-        parameter("pitch_rms", math.radians(1.5), "rad", "sea mode: target RMS of the base pitch (0 = from the RAO)",
-                  min=0.0),
-        parameter("n_components", 200, "1", "sea mode: number of wave components", type=INTEGER, min=1),
+        _declared("froude_scale", SeaRanges, "froude_scale", "sea mode: "),
+        _declared("heave_significant_amplitude", SeaRanges, "heave_significant_amplitude", "sea mode: "),
+        _declared("pitch_rms", SeaRanges, "pitch_rms", "sea mode: "),
+        _declared("n_components", SeaRanges, "components", "sea mode: ", type=INTEGER),
         parameter("seed", 1, "1", "sea mode: seed of the random frequencies and phases", type=INTEGER),
         parameter("csv_file", "", "1", "CSV mode: file with columns time (s) and y (m) and/or phi (rad); "
                   "a relative path is taken from the working directory", type=STRING),
+        parameter("csv_table", "", "1", "CSV mode: the text of such a file, which travels with the system's "
+                  "parameters (dynplat vessel --froude); used instead of csv_file when not empty", type=STRING),
     )
     OUTPUTS = MOTION_OUTPUTS
 
@@ -59,7 +69,7 @@ class BaseMotionSlave(DynplatSlave):
                                      heave_significant_amplitude=p["heave_significant_amplitude"],
                                      pitch_rms=p["pitch_rms"])
         else:
-            self.core = CsvMotion(p["csv_file"])
+            self.core = CsvMotion(p["csv_file"], table=p["csv_table"] or None)
 
     def initial_outputs(self, inputs):
         return list(self.core.evaluate(self._start_time))
@@ -80,9 +90,9 @@ class VesselAdapterSlave(DynplatSlave):
                   type=INTEGER, min=-1, max=1),
         parameter("use_rates", True, "1", "use the vendor's down_rate and pitch_rate inputs (else positions only)",
                   type=BOOLEAN),
-        parameter("bandwidth", 20.0, "rad/s", "bandwidth of the filter that blends vendor updates", min=0.0),
-        parameter("history", 3, "1", "vendor updates fitted when rates are used", type=INTEGER, min=1),
-        parameter("position_history", 4, "1", "vendor updates fitted with positions only", type=INTEGER, min=1),
+        _declared("bandwidth", AdapterRanges, "bandwidth"),
+        _declared("history", AdapterRanges, "history", type=INTEGER),
+        _declared("position_history", AdapterRanges, "position_history", type=INTEGER),
         parameter("base_point", False, "1", "reconstruct the base point's heave and pitch from the vendor's samples "
                   "(else the CG's down and pitch, then moved to the base point)", type=BOOLEAN),
     )

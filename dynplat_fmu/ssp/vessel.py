@@ -1,4 +1,5 @@
-"""Swap a system's BaseMotion for a vendor's vessel FMU behind the VesselAdapter (`dynplat vessel`).
+"""Swap a system's BaseMotion for a vendor's vessel FMU behind the VesselAdapter (`dynplat vessel`),
+or replay the vendor's vessel Froude-scaled through BaseMotion (`--froude`, ssp/froude.py).
 
 `swap_vessel` reads an SSP, checks the vendor FMU's modelDescription against the adapter's
 inputs (each mapped variable an FMI 2.0 co-simulation Real output of the adapter's unit, or of
@@ -9,6 +10,8 @@ every other component, parameter, connection, event and the experiment, and pack
 Sign conventions and the length scale are linear maps of the vendor's signals: the adapter's
 own parameter where it has one (orientation, lever arms), an ssc:LinearTransformation on the
 vendor -> adapter connection where it has none (z up, bow-down pitch, 1/lambda on positions).
+With --froude the same unit factors, signs, lever arms and orientation convert a recording of the
+vendor's vessel, which BaseMotion then replays in its CSV mode.
 """
 from __future__ import annotations
 
@@ -20,12 +23,14 @@ from pathlib import Path, PurePosixPath
 
 from fmpy import read_model_description
 
+from ..core.base_motion import VesselAdapter
 from ..fmi.ports import UNITS
 from ..fmi.registry import slave_class
 from ..fmu.package import build_fmu
+from . import froude
 from .model import BASE_UNITS, REAL, Component, Connection, Connector, LinearTransformation, System, Unit, conversion
 from .reader import read_ssp
-from .writer import SspError, connectors_from_ports, pack_ssp, parameters_from_ports
+from .writer import SspError, component_from_ports, connectors_from_ports, pack_ssp, parameters_from_ports
 
 REPLACED, ADAPTER = "BaseMotion", "VesselAdapter"
 ADAPTER_PORTS = slave_class(ADAPTER).ports()
@@ -39,6 +44,7 @@ ORIENTATIONS = {"bow": 1, "stern": -1}           # where the platform's actuator
 HEAVE_SIGNS = {"down": 1.0, "up": -1.0}          # the vendor's vertical axis against NED down
 PITCH_SIGNS = {"bow-up": 1.0, "bow-down": -1.0}  # the vendor's pitch against the adapter's bow up
 LENGTH_INPUTS = ("down", "down_rate")            # what a length scale divides (angles stay)
+CSV_MODE, TABLE = 3, "csv_table"                 # BaseMotion's recorded-motion mode and its table parameter
 
 
 @dataclass
@@ -54,6 +60,8 @@ class SwapOptions:
     scale: length scale lambda >= 1 of the vendor's vessel to the platform (1: none).
     signal: "clean" (a simulator) or "measured" (an MRU): the adapter's reconstruction settings.
     name: the vendor component's instance name.
+    froude: Froude scale lambda >= 1 of the vendor's vessel to the platform: the vessel is recorded
+        alone and BaseMotion replays it scaled, in place of the swap (None: the swap).
     """
     mapping: dict[str, str]
     lever_x: float = 0.0
@@ -64,6 +72,7 @@ class SwapOptions:
     scale: float = 1.0
     signal: str = "clean"
     name: str = "Vessel"
+    froude: float | None = None
 
 
 @dataclass
@@ -155,16 +164,20 @@ def _check_options(options: SwapOptions, system: System) -> None:
                                  ("--signal", options.signal, SIGNALS)):
         if value not in allowed:
             raise SspError(f"{what} {value!r}: one of {', '.join(allowed)}")
-    for what, value in (("--lever-x", options.lever_x), ("--lever-z", options.lever_z), ("--scale", options.scale)):
+    scales = (("--scale", options.scale),) + ((("--froude", options.froude),) if options.froude is not None else ())
+    for what, value in (("--lever-x", options.lever_x), ("--lever-z", options.lever_z)) + scales:
         if not math.isfinite(value):
             raise SspError(f"{what} {value!r} is not a finite number")
-    if options.scale < 1.0:
-        raise SspError(f"--scale {options.scale!r}: the length scale lambda of the vessel to the platform is >= 1")
+    for what, value in scales:
+        if value < 1.0:
+            raise SspError(f"{what} {value!r}: the length scale lambda of the vessel to the platform is >= 1")
+    if options.froude is not None and options.scale != 1.0:
+        raise SspError("--froude scales lengths and time; it takes no --scale")
     names = {c.name for c in system.components}
     if REPLACED not in names:
         raise SspError(f"system {system.name!r} has no {REPLACED} component to replace "
                        f"(components: {', '.join(sorted(names))})")
-    taken = names & {options.name, ADAPTER}
+    taken = names & {options.name, ADAPTER} if options.froude is None else set()
     if taken:
         raise SspError(f"system {system.name!r} already has a component {sorted(taken)[0]!r}")
     if any(n.end_element == REPLACED for n in system.connections):
@@ -229,8 +242,8 @@ def swap_system(system: System, checked: dict[str, VendorOutput], options: SwapO
     if options.scale != 1.0:
         lines.append(f"note: --scale {options.scale:g} scales lengths only; the vendor's time axis cannot be "
                      f"compressed in a co-simulation, so periods stay full scale (a Froude scale would shorten "
-                     f"them by sqrt({options.scale:g}) = {math.sqrt(options.scale):.3g}: replay through BaseMotion's "
-                     f"CSV mode, docs/vendor_vessel.md 'Scale')")
+                     f"them by sqrt({options.scale:g}) = {math.sqrt(options.scale):.3g}: --froude {options.scale:g} "
+                     f"replays your vessel so scaled through BaseMotion, docs/vendor_vessel.md 'Scale')")
     if transformed:
         lines.append(f"note: {', '.join(transformed)} pass a linear transformation or a unit conversion: run the "
                      f"archive with the product's master (dynplat simulate) or libcosim; fmpy's simulate_ssp "
@@ -253,6 +266,8 @@ def swap_vessel(ssp: Path, vendor_fmu: Path, output: Path, options: SwapOptions,
     Returns the printout (one line per new connection, the adapter's parameters, notes)."""
     ssp, vendor_fmu, output = Path(ssp), Path(vendor_fmu), Path(output)
     checked = check_vendor_fmu(vendor_fmu, options.mapping)
+    if options.froude is not None:
+        return _froude_vessel(ssp, vendor_fmu, output, options, checked, fmu_dir)
     with read_ssp(ssp, fmu_dir=fmu_dir) as loaded, tempfile.TemporaryDirectory(prefix="dynplat_vessel_") as tmp:
         swap = swap_system(loaded.system, checked, options)
         folder = Path(tmp)
@@ -271,3 +286,52 @@ def swap_vessel(ssp: Path, vendor_fmu: Path, output: Path, options: SwapOptions,
     vendor = ", ".join(f"{v.name} [{v.unit or '-'}] -> {k}" for k, v in checked.items())
     return ([f"read {ssp}: system {swap.system.name}", f"vendor {vendor_fmu} (FMI 2.0 co-simulation): {vendor}",
              f"adapter FMU: {origin}"] + swap.lines + [f"wrote {output}"])
+
+
+def _froude_vessel(ssp: Path, vendor_fmu: Path, output: Path, options: SwapOptions,
+                   checked: dict[str, VendorOutput], fmu_dir: Path | None) -> list[str]:
+    """Write `output`: the system of `ssp` with BaseMotion replaying `vendor_fmu`'s motion Froude-scaled
+    by options.froude in its CSV mode (ssp/froude.py). BaseMotion's FMU is the system's if it has the
+    csv_table parameter, else built from this package. Returns the printout."""
+    with read_ssp(ssp, fmu_dir=fmu_dir) as loaded, tempfile.TemporaryDirectory(prefix="dynplat_vessel_") as tmp:
+        system = loaded.system
+        _check_options(options, system)
+        adapter = VesselAdapter(lever_x=options.lever_x, lever_z=options.lever_z,
+                                orientation=ORIENTATIONS[options.orientation])
+        outputs = {k: (checked[k].name, checked[k].factor * _sign(k, options)) for k in POSITIONS}
+        replay = froude.replay(vendor_fmu, options.name, outputs, adapter, options.froude, system.start_time,
+                               system.stop_time, system.step_size)
+        base = component_from_ports(REPLACED, f"resources/{REPLACED}.fmu", slave_class(REPLACED).ports(),
+                                    {"mode": CSV_MODE, TABLE: replay.table})
+        folder = Path(tmp)
+        for c in system.components:
+            if c.name != REPLACED:
+                shutil.copy(loaded.fmu_path(c), folder / PurePosixPath(c.source).name)
+        shipped = loaded.fmu_path(REPLACED)
+        if TABLE in {v.name for v in read_model_description(str(shipped)).modelVariables}:
+            shutil.copy(shipped, folder / f"{REPLACED}.fmu")
+            origin = f"the system's {shipped.name}"
+        else:
+            build_fmu(REPLACED, folder)
+            origin = f"built from this dynplat-fmu ({shipped.name} in {ssp} has no {TABLE} parameter)"
+        replayed = System(system.name, system.description, [base if c.name == REPLACED else c
+                                                             for c in system.components],
+                          list(system.connections), system.start_time, system.stop_time, system.step_size,
+                          list(system.events))
+        pack_ssp(replayed, folder, output)
+    rows = replay.table.count("\n") - 1
+    vendor = ", ".join(f"{checked[k].name} [{checked[k].unit or '-'}] -> {k}" for k in POSITIONS)
+    rates = [checked[k].name for k in RATES if k in checked]
+    return ([f"read {ssp}: system {system.name}", f"vendor {vendor_fmu} (FMI 2.0 co-simulation): {vendor}"
+             + (f" (rates {', '.join(rates)} not needed: the replay's spline differentiates the positions)"
+                if rates else ""),
+             f"conversion as behind the VesselAdapter: heave {options.heave}, pitch {options.pitch}, lever arm "
+             f"{options.lever_x:g} m forward, {options.lever_z:g} m up (full scale), actuator 2 to the "
+             f"{options.orientation}"]
+            + replay.lines
+            + [f"component {REPLACED} ({base.source}, {origin}): mode = {CSV_MODE} (CSV replay), {TABLE} = "
+               f"{rows} rows (time, y, phi at rig scale), in resources/{REPLACED}.ssv",
+               f"kept {len(system.components) - 1} components, {len(system.connections)} connections, "
+               f"{len(system.events)} events, experiment {system.start_time:g} .. {system.stop_time:g} s, "
+               f"step {system.step_size!r} s",
+               f"wrote {output}"])

@@ -238,6 +238,16 @@ def test_csv_errors_name_file_and_place(tmp_path, content, fragment):
     assert "bad.csv" in str(info.value)
 
 
+
+def test_csv_table_is_the_file_text_without_the_file(tmp_path):
+    text = "time,y,phi\n0,0,0\n0.5,0.01,0.02\n1,0.0,0.01\n2,-0.01,0\n"
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    from_file, from_table = CsvMotion(path), CsvMotion(table=text)
+    assert all(from_table.evaluate(t) == from_file.evaluate(t) for t in (-1.0, 0.0, 0.3, 0.75, 1.9, 3.0))
+    with pytest.raises(ValueError, match="base-motion CSV table: needs at least two data rows"):
+        CsvMotion(path, table="time,y\n0,1\n")   # the table, not the file
+
 def test_csv_missing_file(tmp_path):
     with pytest.raises(ValueError, match="nothere.csv.*cannot read"):
         CsvMotion(tmp_path / "nothere.csv")

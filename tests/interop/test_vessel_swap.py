@@ -1,8 +1,8 @@
 """`dynplat vessel`: one command puts a vendor's vessel FMU behind the VesselAdapter in place of BaseMotion.
 
-The vendor FMU is written here with plain pythonfmu (no product code) in a convention other than
-the adapter's: CG heave z up in m, pitch bow-down in degrees (a unit the FMU defines with a
-BaseUnit), full scale 20:1 to the rig, output names of its own. The swap of fig16 is run through
+The vendor FMU is Acme's (tests/acme_ship.py: plain pythonfmu, no product code) in a convention
+other than the adapter's: CG heave z up in m, pitch bow-down in degrees (a unit the FMU defines
+with a BaseUnit), full scale 20:1 to the rig, output names of its own. The swap of fig16 is run through
 the CLI with --heave up --pitch bow-down --scale 20 and the lever arms; the swapped archive is
 simulated with `dynplat simulate`, and the base motion the Platform gets (the VesselAdapter's y
 and phi) is compared with the base-point motion computed here from the vendor's sinusoids by
@@ -12,13 +12,10 @@ import contextlib
 import io
 import math
 import shutil
-import textwrap
-import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
-from lxml import etree
+from acme_ship import build_acme_ship
 
 from dynplat_fmu.cli import main
 from dynplat_fmu.metrics import load
@@ -33,93 +30,18 @@ PITCH_DEG, OMEGA = 2.0, 6.0          # deg, rad/s
 STOP = 5.0                           # s, simulated
 MAP = "down=eta_heave,pitch=eta_pitch,down_rate=eta_heave_rate,pitch_rate=eta_pitch_rate"
 
-VENDOR_SCRIPT = textwrap.dedent(f'''
-    """Acme's vessel: CG heave z up (m), pitch bow-down (deg), their rates; updated every step."""
-    import math
-
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-
-
-    class AcmeShip(Fmi2Slave):
-        author = "Acme"
-        description = "vessel CG motion, z up, bow-down pitch in degrees"
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.deck_heave = {BASE_HEAVE!r}   # m, heave amplitude of the customer's deck point
-            self.pitch_amplitude = {PITCH_DEG!r}   # deg, bow up
-            self.omega = {OMEGA!r}         # rad/s
-            self.deck_x, self.deck_z = {LEVER_X!r}, {LEVER_Z!r}   # m, the deck point from the CG
-            self.eta_heave = self.eta_pitch = self.eta_heave_rate = self.eta_pitch_rate = 0.0
-            self.wave_heading = 0.0
-            self.status = 0
-            for name in ("deck_heave", "pitch_amplitude", "omega", "deck_x", "deck_z"):
-                self.register_variable(Real(name, causality=Fmi2Causality.parameter,
-                                            variability=Fmi2Variability.fixed))
-            for name in ("eta_heave", "eta_pitch", "eta_heave_rate", "eta_pitch_rate"):
-                self.register_variable(Real(name, causality=Fmi2Causality.output))
-            self.register_variable(Real("wave_heading", causality=Fmi2Causality.input))
-            self.register_variable(Integer("status", causality=Fmi2Causality.output,
-                                           variability=Fmi2Variability.discrete))
-            self._evaluate(0.0)
-
-        def _evaluate(self, t):
-            w, s, c = self.omega, math.sin(self.omega * t), math.cos(self.omega * t)
-            p = math.radians(self.pitch_amplitude) * s          # bow up, rad
-            p_dot = math.radians(self.pitch_amplitude) * w * c
-            # the CG moves so that the deck point rises by deck_heave sin(wt)
-            self.eta_heave = self.deck_heave * s - self.deck_x * math.sin(p) - self.deck_z * (math.cos(p) - 1.0)
-            self.eta_heave_rate = (self.deck_heave * w * c - self.deck_x * math.cos(p) * p_dot
-                                   + self.deck_z * math.sin(p) * p_dot)
-            self.eta_pitch = -math.degrees(p)
-            self.eta_pitch_rate = -math.degrees(p_dot)
-
-        def exit_initialization_mode(self):
-            self._evaluate(0.0)
-
-        def do_step(self, current_time, step_size):
-            self._evaluate(current_time + step_size)
-            return True
-''')
-# pythonfmu 0.7 writes no units: the vendor's modelDescription gets them here (FMI 2.0 UnitDefinitions).
-UNIT_DEFINITIONS = {"m": {"m": "1"}, "m/s": {"m": "1", "s": "-1"},
-                    "deg": {"rad": "1", "factor": repr(math.pi / 180)},
-                    "deg/s": {"rad": "1", "s": "-1", "factor": repr(math.pi / 180)}}
-VENDOR_UNITS = {"eta_heave": "m", "eta_heave_rate": "m/s", "eta_pitch": "deg", "eta_pitch_rate": "deg/s"}
-
-
-def _with_units(fmu: Path) -> None:
-    with zipfile.ZipFile(fmu) as z:
-        members = {name: z.read(name) for name in z.namelist()}
-    root = etree.fromstring(members["modelDescription.xml"])
-    units = etree.Element("UnitDefinitions")
-    for name, base in UNIT_DEFINITIONS.items():
-        etree.SubElement(etree.SubElement(units, "Unit", name=name), "BaseUnit", base)
-    root.find("CoSimulation").addnext(units)
-    for v in root.iter("ScalarVariable"):
-        if v.get("name") in VENDOR_UNITS:
-            v.find("Real").set("unit", VENDOR_UNITS[v.get("name")])
-    members["modelDescription.xml"] = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in members.items():
-            z.writestr(name, data)
-
 
 @pytest.fixture(scope="module")
 def work(built_fmus, tmp_path_factory):
     """A folder with fmus/ (the product's FMUs), fig16.ssp and AcmeShip.fmu."""
-    from pythonfmu.builder import FmuBuilder
     root = tmp_path_factory.mktemp("vessel_swap")
     fmus = root / "fmus"
     fmus.mkdir()
     for path in built_fmus.values():
         shutil.copy(path, fmus)
     pack_ssp(scenarios()["fig16"], fmus, root / "fig16.ssp")
-    script = root / "acme_ship_swap_test.py"      # a unique module name: pythonfmu FMUs share sys.modules
-    script.write_text(VENDOR_SCRIPT)
-    vendor = root / "AcmeShip.fmu"
-    shutil.move(FmuBuilder.build_FMU(script, dest=root / "build"), vendor)
-    _with_units(vendor)
+    build_acme_ship(root, "acme_ship_swap_test", deck_heave=BASE_HEAVE, pitch_deg=PITCH_DEG, omega=OMEGA,
+                    deck_x=LEVER_X, deck_z=LEVER_Z)
     return root
 
 
