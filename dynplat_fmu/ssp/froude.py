@@ -113,8 +113,25 @@ def record(fmu: Path, name: str, outputs: dict[str, tuple[str, float]], adapter:
 
 def replay(fmu: Path, name: str, outputs: dict[str, tuple[str, float]], adapter: VesselAdapter,
            froude: float, start: float, stop: float, step: float) -> Replay:
-    """Record the vendor's vessel over the rig's [start, stop] (s) with the rig step `step` (s),
-    Froude-scaled by `froude` (lambda >= 1), as BaseMotion's csv_table and a printout."""
+    """The vendor's vessel recorded (`record`) and Froude-scaled into BaseMotion's csv_table.
+
+    Parameters
+    ----------
+    fmu, name, outputs, adapter
+        As for `record`.
+    froude : float
+        Length scale lambda >= 1 of the vessel to the rig.
+    start, stop, step : float
+        The rig scenario's start and stop time and communication step, s; the vendor runs over
+        sqrt(lambda) times each.
+
+    Returns
+    -------
+    Replay
+        The table (rig time s, heave m, pitch rad) and the printout: lambda, the time factor, the
+        span recorded, the peaks before and after scaling, the actuator travel and a warning when
+        that exceeds the Platform's stroke.
+    """
     factor = math.sqrt(froude)
     time, y, phi = record(fmu, name, outputs, adapter, start * factor, stop * factor, step * factor,
                           SPACING * factor)
