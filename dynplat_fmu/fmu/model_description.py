@@ -38,10 +38,12 @@ def enrich(root: ET.Element, ports: tuple[Port, ...], default_step: float, input
             if port.unit not in UNITS:
                 raise ValueError(f"unit {port.unit!r} of {port.name} has no UnitDefinition")
             typed.set("unit", port.unit)
+            if typed.get("start") is not None:   # pythonfmu writes 16 digits: repr round-trips
+                typed.set("start", repr(float(port.start)))
         for bound in ("min", "max"):
             value = getattr(port, bound)
             if value is not None:
-                typed.set(bound, f"{value:.16g}" if port.type == REAL else str(int(value)))
+                typed.set(bound, repr(float(value)) if port.type == REAL else str(int(value)))
 
     cosim = root.find("CoSimulation")
     cosim.attrib.update(CAPABILITIES)

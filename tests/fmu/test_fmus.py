@@ -316,6 +316,18 @@ def test_impossible_parameter_refused_at_initialisation(hosts, name, value):
     assert host.status("doStep", 0.0, H) == OK
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_every_real_start_is_the_running_slaves_value_to_the_last_bit(hosts, model):
+    # A host that applies the modelDescription's start values must not move a parameter by an ulp.
+    host = hosts(model)
+    reals = [v for v in host.model_description.modelVariables if v.type == "Real" and v.start is not None]
+    assert reals
+    host.fmu.setupExperiment(startTime=0.0)
+    host.fmu.enterInitializationMode()
+    values = host.fmu.getReal([v.valueReference for v in reals])
+    assert {v.name: float(v.start) for v in reals} == dict(zip((v.name for v in reals), values))
+
+
 @pytest.mark.parametrize("model, declared, name, suffix", [("Platform", PlatformParameters, "M_P", ""),
                                                          ("Platform", PlatformParameters, "K_E", ""),
                                                          ("EquilibriumPoint", HatParameters, "K_E", "_hat")])
