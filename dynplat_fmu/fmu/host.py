@@ -10,14 +10,24 @@ and a host that is done hands the proxy back to fmpy's console printer
 simulate_ssp) log through the same proxy, and a freed logger would crash their next message.
 Instances are told apart by their componentEnvironment (`LogRecorder.environment`).
 
+Reuse: inside `reusing_instances()` (a sweep's worker runs each case in one), `close` keeps
+a terminated instance instead of freeing it, and a later `load` and `instantiate` of the same
+FMU folder, GUID and instance name take it back through fmi2Reset (which gives pythonfmu a new
+slave object), saving the library look-up and fmi2Instantiate. An instance that failed to
+terminate or reset is freed, and one whose logging set-up (componentEnvironment, loggingOn)
+differs is instantiated anew: the FMU keeps those of its first fmi2Instantiate. The kept
+instances are freed when the process exits.
+
 Stepping: `StepCalls` holds one instance's per-step calls prebuilt, for a loop that calls the
 C functions itself.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import itertools
 import struct
+from contextlib import contextmanager
 from pathlib import Path
 
 from fmpy import calloc, free
@@ -30,6 +40,10 @@ OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)   # fmi2Status
 STATUS = ("OK", "warning", "discard", "error", "fatal", "pending")
 
 _proxy_logger = None  # the Python logger fmpy's proxy calls now
+_reusing = [False]    # inside reusing_instances()
+# (folder, GUID, instance name) -> terminated instances; each has `dynplat_logging`, the
+# (componentEnvironment, loggingOn) of its fmi2Instantiate, and `dynplat_kept` True until reset.
+_kept: dict[tuple, list[FMU2Slave]] = {}
 
 
 def _install(callbacks: fmi2CallbackFunctions, logger) -> None:
@@ -121,22 +135,71 @@ def load(directory: str | Path, md, name: str, guid: str | None = None) -> FMU2S
     Exception
         fmpy's bare Exception for a missing or broken library.
     """
-    return FMU2Slave(guid=md.guid if guid is None else guid, unzipDirectory=str(directory),
-                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    guid = md.guid if guid is None else guid
+    if _reusing[0]:
+        kept = _kept.get((str(directory), guid, name))
+        if kept:
+            return kept.pop()
+    return FMU2Slave(guid=guid, unzipDirectory=str(directory), modelIdentifier=md.coSimulation.modelIdentifier,
+                     instanceName=name)
 
 
 def instantiate(slave: FMU2Slave, callbacks: fmi2CallbackFunctions | None = None, logging_on: bool = False) -> None:
-    """fmi2Instantiate a loaded `slave` (callbacks None: fmpy's, which print to the console).
+    """fmi2Instantiate a loaded `slave` (callbacks None: fmpy's, which print to the console), or
+    fmi2Reset a kept instance that `load` handed out (see the module's "Reuse").
 
     Raises
     ------
     InstantiationError
         When the FMU returns NULL (what it logged went to the callbacks' logger).
     """
+    if getattr(slave, "dynplat_kept", False):
+        slave.dynplat_kept = False
+        if slave.dynplat_logging == (_environment(callbacks), bool(logging_on)):
+            try:
+                slave.reset()
+                return
+            except Exception:  # noqa: BLE001 - fmpy's bare Exception for a refused reset: a new instance
+                pass
+        free_instance(slave)
     try:
         slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
     except Exception:  # noqa: BLE001 - fmpy raises a bare Exception for a NULL instance
         raise InstantiationError("fmi2Instantiate returned NULL") from None
+    slave.dynplat_logging = (_environment(callbacks), bool(logging_on))
+
+
+def _environment(callbacks: fmi2CallbackFunctions | None) -> int | None:
+    return None if callbacks is None else callbacks.componentEnvironment
+
+
+@contextmanager
+def reusing_instances():
+    """Within it, `close` keeps instances for later runs and `load` hands them out again (this
+    process only; see the module's "Reuse")."""
+    before, _reusing[0] = _reusing[0], True
+    try:
+        yield
+    finally:
+        _reusing[0] = before
+
+
+def kept_instances() -> list[FMU2Slave]:
+    """The instances kept for a later run in this process."""
+    return [slave for slaves in _kept.values() for slave in slaves]
+
+
+def free_kept_instances() -> None:
+    """Free every kept instance and unload its library."""
+    for slaves in _kept.values():
+        while slaves:
+            slave = slaves.pop()
+            free_instance(slave)
+            slave.freeLibrary()
+            slave.dll = None
+
+
+atexit.register(free_kept_instances)
 
 
 def open_instance(directory: str | Path, md, name: str, callbacks: fmi2CallbackFunctions | None = None,
@@ -154,16 +217,31 @@ def free_instance(slave: FMU2Slave) -> None:
 
 
 def close(slave: FMU2Slave) -> None:
-    """Terminate and free the instance (if any) and unload the library; safe to call twice."""
+    """Terminate and free the instance (if any) and unload the library; safe to call twice.
+    Inside `reusing_instances()` an instance that terminates is kept instead."""
+    if getattr(slave, "dynplat_kept", False):   # handed out by `load`, never reset: keep it again
+        _keep(slave)
+        return
     if slave.component is not None:
         try:
             slave.terminate()
+            terminated = True
         except Exception:  # noqa: BLE001 - an FMU that failed may refuse to terminate; free it anyway
-            pass
+            terminated = False
+        if terminated and _reusing[0] and hasattr(slave, "dynplat_logging"):
+            slave.dynplat_kept = True
+            _keep(slave)
+            return
         free_instance(slave)
     if slave.dll is not None:
         slave.freeLibrary()
         slave.dll = None
+
+
+def _keep(slave: FMU2Slave) -> None:
+    kept = _kept.setdefault((slave.unzipDirectory, slave.guid, slave.instanceName), [])
+    if all(k is not slave for k in kept):
+        kept.append(slave)
 
 
 def fast_function(slave: FMU2Slave, name: str):

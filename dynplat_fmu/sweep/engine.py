@@ -3,13 +3,16 @@ product's master; `run_sweep` runs the cases on a `distributed` cluster and reco
 it finishes.
 
 pythonfmu embeds one Python interpreter per process, so a worker runs one case at a time:
-processes with one thread each. The SSP travels with each task as bytes (no shared file system
-is assumed); at most two cases per worker thread are submitted at once, so the scheduler holds
-only those copies. A worker that dies (SIGSEGV, killed) is replaced by its nanny; its case is
+processes with one thread each. The SSP reaches each worker once, as bytes in a worker plugin
+(shared.py; no shared file system is assumed), and a task names only the plugin. A worker keeps
+the FMU instances of its last case and runs the next case on them after fmi2Reset
+(fmu/host.py's "Reuse"; the results are those of fresh instances bit for bit), so a case after
+the first skips loading and instantiating. At most two cases per worker thread are submitted at
+once. A worker that dies (SIGSEGV, killed) is replaced by its nanny; its case is
 submitted once more and, if that worker dies too, recorded as failed. On the embedded cluster
 the scheduler retries nothing itself (allowed-failures 0) and hands a worker one case at a time
-(worker-saturation 1.0), so a death involves only the case that was running; an external
-scheduler's own settings apply on top.
+(worker-saturation 1.0), so a death involves only the case that was running, and the workers do
+not profile themselves; an external scheduler's own settings apply on top.
 """
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ import tempfile
 import time
 import zipfile
 from collections import deque
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +34,7 @@ import dask
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
 from ..api import simulate
+from ..fmu import host
 from ..master import whole_steps
 from ..ssp.model import System
 from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, WALL, WARNINGS, WORKER, ResultTable, case_key, identity
@@ -54,7 +58,7 @@ def _ssp_file(ssp: bytes | str | Path, folder: str) -> Path:
 
 def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None = None, *,
              step_size: float | None = None, decimation: int = 1, series_decimation: int | None = None,
-             fail_on_alarm: bool = False) -> dict:
+             fail_on_alarm: bool = False, reuse_instances: bool = True) -> dict:
     """One case: the SSP run with `parameters` as overrides, summarised; never raises for the case.
 
     Parameters
@@ -65,6 +69,8 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
     decimation : record every n-th step for the metrics (1: every step, as `dynplat simulate`).
     series_decimation : also return every n-th recorded row of the result as CSV text (key "series").
     fail_on_alarm : a run whose summary warns (end stops, saturation, ...) is a failed case.
+    reuse_instances : run on the instances an earlier case in this process left (fmi2Reset) and
+        leave these for the next (fmu/host.py's "Reuse"); False: fresh instances, freed after.
 
     Returns
     -------
@@ -76,9 +82,11 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
     with tempfile.TemporaryDirectory(prefix="dynplat_case_") as folder:
         try:
             path = _ssp_file(ssp, folder)
-            output = Path(folder) / "result.csv"
-            result = simulate(path, output_file=output, stop_time=stop_time, step_size=step_size,
-                              parameters=dict(parameters), decimation=decimation)
+            # the metrics come from the result in memory; a file only for the series
+            output = Path(folder) / "result.csv" if series_decimation else None
+            with host.reusing_instances() if reuse_instances else nullcontext():
+                result = simulate(path, output_file=output, stop_time=stop_time, step_size=step_size,
+                                  parameters=dict(parameters), decimation=decimation)
             summary = result.summary
             metrics = {f"{c.name} [{c.unit}]": c.value for c in result.metrics}
             row.update(metrics)
@@ -98,6 +106,12 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
     return row
 
 
+def _run_shared(plugin: str, parameters: dict, stop_time: float | None, **options) -> dict:
+    """run_case on the worker's copy of the SSP that the worker plugin `plugin` unpacked."""
+    from distributed import get_worker
+    return run_case(get_worker().plugins[plugin].folder, parameters, stop_time, **options)
+
+
 @contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None):
     """A Client of an existing scheduler (`scheduler` address) or of an embedded LocalCluster
@@ -106,8 +120,11 @@ def cluster(workers: int | None = None, scheduler: str | None = None):
         with Client(scheduler, timeout="30s") as client:
             yield client
         return
+    # The workers' statistical profiler samples the running case's stack every 10 ms: CPU (and
+    # the GIL) the case would use, for a dashboard nobody looks at here.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                          "distributed.scheduler.worker-saturation": 1.0}):
+                          "distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.worker.profile.enabled": False}):
         local = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                              dashboard_address=None, silence_logs=logging.ERROR)
     try:
@@ -139,24 +156,11 @@ class SweepReport:
                 f"wrote {self.table}")
 
 
-class _Progress:
-    """A one-line bar with ETA on a terminal (stderr), nothing elsewhere."""
-
-    def __init__(self, total: int, enabled: bool | None = None):
-        self.total, self.started = total, time.perf_counter()
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-
-    def update(self, done: int, failed: int) -> None:
-        if not self.enabled or not self.total:
-            return
-        elapsed = time.perf_counter() - self.started
-        eta = elapsed / done * (self.total - done) if done else math.nan
-        bar = "#" * round(30 * done / self.total)
-        left = f"ETA {eta / 60:.1f} min" if done else "ETA -"
-        sys.stderr.write(f"\r[{bar:<30}] {done}/{self.total} cases, {failed} failed, {left}  ")
-        if done == self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+def _progress(total: int, enabled: bool | None):
+    """tqdm's bar with ETA on stderr; None: only when stderr is a terminal."""
+    from tqdm import tqdm
+    return tqdm(total=total, unit="case", file=sys.stderr, disable=None if enabled is None else not enabled,
+                dynamic_ncols=True)
 
 
 def _archive_bytes(ssp: Path) -> bytes:
@@ -210,8 +214,10 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
     fail_on_alarm : a case whose run summary warns is recorded as failed.
     series_dir : save each case's time series, every `series_decimation`-th recorded row, as
         <series_dir>/<case key>.csv.
-    progress : the terminal bar (None: when stderr is a terminal).
+    progress : the terminal bar with ETA (None: when stderr is a terminal).
     """
+    from .shared import SharedSSP   # imports distributed: only a sweep pays for it
+
     started = time.perf_counter()
     ssp = Path(ssp)
     system, guids = prepare(ssp, cases, stop_time, step_size)
@@ -222,7 +228,9 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
     pending = deque((key, case) for key, case in keyed.items() if key not in done_before)
     if series_dir is not None:
         Path(series_dir).mkdir(parents=True, exist_ok=True)
-    data = _archive_bytes(ssp)
+    shared = SharedSSP(_archive_bytes(ssp)) if pending else None
+    if shared is not None:
+        client.register_plugin(shared, name=shared.name)
     attempts: dict[str, int] = {}
     in_flight: dict = {}
     finished = as_completed()
@@ -230,7 +238,7 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
 
     def submit(key: str, case: dict) -> None:
         attempts[key] = attempts.get(key, 0) + 1
-        future = client.submit(run_case, data, case, stop_time, step_size=step_size, decimation=decimation,
+        future = client.submit(_run_shared, shared.name, case, stop_time, step_size=step_size, decimation=decimation,
                                series_decimation=series_decimation if series_dir is not None else None,
                                fail_on_alarm=fail_on_alarm, key=f"dynplat-case-{key}-{attempts[key]}", pure=False)
         in_flight[future] = (key, case)
@@ -241,10 +249,10 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
             submit(*pending.popleft())
 
     skipped = len(keyed) - len(pending)
-    bar = _Progress(len(pending), progress)
+    bar = _progress(len(pending), progress)
     ok = failed = retried = 0
-    top_up()
     try:
+        top_up()
         for future in finished:
             key, case = in_flight.pop(future)
             try:
@@ -262,10 +270,16 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
                 (Path(series_dir) / f"{key}.csv").write_text(series)
             table.add({KEY: key, **row, ATTEMPTS: attempts[key]})
             ok, failed = ok + (row[STATUS] == OK), failed + (row[STATUS] != OK)
-            bar.update(ok + failed, failed)
+            if failed:
+                bar.set_postfix(failed=failed, refresh=False)
+            bar.update()
             top_up()
     finally:
         for future in in_flight:
             future.cancel()
+        bar.close()
+        table.flush()
+        if shared is not None:
+            client.unregister_worker_plugin(shared.name)
     return SweepReport(len(keyed), skipped, ok, failed, retried,
                        time.perf_counter() - started, len(client.nthreads()), table.path, list(keyed))

@@ -1,6 +1,9 @@
-"""The sweep's result table: one row per case, rewritten (atomically) as each case finishes so
-that an interrupted sweep keeps every finished row; `--resume` reads it back and skips the cases
-whose key is already in it.
+"""The sweep's result table: one row per case, rewritten (atomically) at most every
+FLUSH_INTERVAL seconds while cases finish and once more at the end, also of an interrupted or
+failed sweep, so that it keeps every finished row (a killed client loses at most the last
+interval's, which `--resume` runs again); `--resume` reads it back and skips the cases whose key
+is already in it. Rewriting on every row would cost the client a growing Parquet write per case
+(the whole table each time) on the cores the workers need.
 
 A case's key is a hash of its parameters, the experiment (stop time, step size, decimation) and
 the GUIDs of the SSP's FMUs: rebuilt FMUs or another system give other keys."""
@@ -9,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -21,6 +25,7 @@ KEY = "case"
 # The columns every row has, before the parameters and the metrics.
 STATUS, ERROR, WARNINGS, WALL, WORKER, ATTEMPTS = "status", "error", "warnings", "wall_time [s]", "worker", "attempts"
 OK, FAILED = "ok", "failed"
+FLUSH_INTERVAL = 5.0   # s between rewrites of the table while a sweep runs
 
 
 def identity(ssp: str | Path) -> tuple[System, dict[str, str], dict[str, set[str]]]:
@@ -57,20 +62,32 @@ class ResultTable:
         if not self.path.resolve().parent.is_dir():
             raise FileNotFoundError(2, "no such folder", str(self.path.parent))
         self.rows: list[dict] = []
+        self._written = 0              # rows in the file
+        self._last_write = time.monotonic()
         if self.path.exists():
             if not resume:
                 raise FileExistsError(17, "the result table exists: continue it with --resume or remove it",
                                       str(self.path))
             self.rows = pd.read_parquet(self.path).to_dict("records")
+            self._written = len(self.rows)
 
     @property
     def keys(self) -> set[str]:
         return {row[KEY] for row in self.rows}
 
     def add(self, row: dict) -> None:
-        """Record a finished case and rewrite the table."""
+        """Record a finished case; the table is rewritten when FLUSH_INTERVAL s have passed since
+        the last write (`flush` writes the rest)."""
         self.rows.append(row)
-        self._write()
+        if time.monotonic() - self._last_write >= FLUSH_INTERVAL:
+            self.flush()
+
+    def flush(self) -> None:
+        """Rewrite the table if it lacks rows."""
+        if len(self.rows) > self._written:
+            self._write()
+            self._written = len(self.rows)
+        self._last_write = time.monotonic()
 
     def frame(self) -> pd.DataFrame:
         return pd.DataFrame(self.rows)

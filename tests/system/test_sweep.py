@@ -25,7 +25,7 @@ from dynplat_fmu.scenarios import scenarios
 from dynplat_fmu.ssp.writer import pack_ssp
 from dynplat_fmu.summary import summarize
 from dynplat_fmu.sweep.cases import CaseError, grid, read_sweep_file, values
-from dynplat_fmu.sweep.engine import cluster, run_sweep
+from dynplat_fmu.sweep.engine import _progress, cluster, run_sweep
 from dynplat_fmu.sweep import operability
 from dynplat_fmu.sweep.store import ResultTable
 
@@ -235,3 +235,26 @@ def test_operability_preset_on_a_tiny_grid(client, sea_ssp, tmp_path, capsys):
     assert summary["workability_percent"] == pytest.approx(_workability(cells, shipped, limit, _tp_per_tz(3.3)))
     image = imread(out / "operability.png")
     assert image.shape[0] > 300 and image.shape[1] > 600
+
+
+def test_shipped_scatter_diagram_has_the_tables_shape_and_total():
+    """IACS Rec. 34's North Atlantic table: Hs 0.5 ... 16.5 m by Tz 1.5 ... 18.5 s in 1 m and 1 s
+    classes, 100 000 sea states in all (each entry rounded to 0.1); read here from the text."""
+    shipped = Path(operability.__file__).with_name(operability.SCATTER)
+    rows = [line.split(",") for line in shipped.read_text().splitlines() if line and not line.startswith("#")]
+    assert rows[0][0] == "Hs\\Tz" and [float(v) for v in rows[0][1:]] == [t + 0.5 for t in range(1, 19)]
+    assert [float(r[0]) for r in rows[1:]] == [h + 0.5 for h in range(17)]
+    entries = [[float(v) for v in r[1:]] for r in rows[1:]]
+    assert all(len(r) == 18 and min(r) >= 0 for r in entries)
+    assert abs(sum(map(sum, entries)) - 100_000) <= 0.05 * 17 * 18   # within the entries' rounding
+    scatter = operability.read_scatter()
+    assert scatter.occurrences.tolist() == entries
+
+
+def test_progress_bar_only_where_asked(capsys):
+    assert _progress(3, None).disable   # stderr is no terminal here
+    bar = _progress(3, True)
+    for _ in range(3):
+        bar.update()
+    bar.close()
+    assert "3/3" in capsys.readouterr().err

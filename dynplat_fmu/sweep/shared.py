@@ -1,0 +1,38 @@
+"""A sweep's SSP sent to each worker once: a worker plugin carries the archive's bytes to every
+worker of the cluster, also to one that joins later or replaces a dead one (the scheduler keeps
+the plugin), and unpacks it there into a folder that the worker's cases run from. Its tasks
+then carry only the plugin's name, and no case writes or unpacks the archive again.
+
+Imported by engine.run_sweep only: this module imports `distributed`, which a CLI command that
+does not sweep should not pay for.
+"""
+from __future__ import annotations
+
+import io
+import shutil
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+
+class SharedSSP(WorkerPlugin):
+    """The archive `data` (bytes) unpacked on each worker into `folder`, removed at teardown."""
+
+    def __init__(self, data: bytes):
+        self.data = data
+        self.name = f"dynplat-ssp-{uuid.uuid4().hex[:12]}"   # one per sweep: sweeps sharing a cluster keep theirs
+        self.folder: Path | None = None
+
+    def setup(self, worker) -> None:
+        folder = Path(tempfile.mkdtemp(prefix="dynplat_sweep_ssp_"))
+        with zipfile.ZipFile(io.BytesIO(self.data)) as z:
+            z.extractall(folder)
+        self.folder = folder
+
+    def teardown(self, worker) -> None:
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.folder = None

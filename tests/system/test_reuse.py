@@ -1,0 +1,67 @@
+"""Instances reused through fmi2Reset (fmu/host.py "Reuse", what a sweep's worker does): a case
+run on the instances another case left gives the fresh instances' result bit for bit, every
+column, also after a case that failed; a failed instance is not kept."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynplat_fmu.fmu import host
+from dynplat_fmu.master import SimulationError, UserInputError, simulate
+
+STOP = 0.2   # s: 300 steps
+OFF_TARGETS = {"BaseMotion.heave_significant_amplitude": 0.0, "BaseMotion.pitch_rms": 0.0}
+CASE = {**OFF_TARGETS, "BaseMotion.Hs": 2.0, "BaseMotion.seed": 1}
+# Other sea, other seed, other platform and controller settings: state left over from it would show.
+OTHER = {**OFF_TARGETS, "BaseMotion.Hs": 4.5, "BaseMotion.Tp": 11.0, "BaseMotion.seed": 7, "Platform.T_c": 0.004,
+         "EquilibriumPoint.M_P_hat": 12.0}
+CALM_WITH_TARGET = {"BaseMotion.Hs": 0.0}   # BaseMotion refuses it while initialising
+
+
+@pytest.fixture(scope="module")
+def sea(scenario_archive):
+    return scenario_archive("sea")
+
+
+def run(ssp, parameters):
+    return simulate(ssp, stop_time=STOP, parameters=parameters, decimation=1, progress=False)
+
+
+def assert_bit_identical(a, b):
+    assert list(a) == list(b)
+    for column in a:
+        x, y = np.asarray(a[column]), np.asarray(b[column])
+        assert x.dtype == y.dtype and x.shape == y.shape, column
+        assert x.tobytes() == y.tobytes(), f"{column} differs"   # bit for bit, NaNs and signed zeros included
+
+
+def test_a_case_on_reused_instances_is_the_fresh_instances_case(sea):
+    fresh = run(sea, CASE)
+    assert not host.kept_instances()   # outside reusing_instances() nothing is kept
+    try:
+        with host.reusing_instances():
+            other = run(sea, OTHER)
+            kept = {id(s) for s in host.kept_instances()}
+            assert len(kept) == len(other.system.components)
+            reused = run(sea, CASE)
+            assert {id(s) for s in host.kept_instances()} == kept   # the same instances, reset and kept again
+    finally:
+        host.free_kept_instances()
+    assert_bit_identical(reused, fresh)
+    assert not np.array_equal(other["Platform.x"], fresh["Platform.x"])   # the first case was another run
+
+
+def test_after_a_failed_case_the_next_is_still_the_fresh_one(sea):
+    fresh = run(sea, CASE)
+    try:
+        with host.reusing_instances():
+            run(sea, OTHER)
+            with pytest.raises((SimulationError, UserInputError), match="calm sea"):
+                run(sea, CALM_WITH_TARGET)
+            # the refusing instance cannot terminate and is freed; the others are kept
+            assert len(host.kept_instances()) < len(fresh.system.components)
+            reused = run(sea, CASE)
+    finally:
+        host.free_kept_instances()
+    assert_bit_identical(reused, fresh)
+    assert not host.kept_instances()
