@@ -13,10 +13,12 @@ Instances are told apart by their componentEnvironment (`LogRecorder.environment
 Reuse: inside `reusing_instances()` (a sweep's worker runs each case in one), `close` keeps
 a terminated instance instead of freeing it, and a later `load` and `instantiate` of the same
 FMU folder, GUID and instance name take it back through fmi2Reset (which gives pythonfmu a new
-slave object), saving the library look-up and fmi2Instantiate. An instance that failed to
-terminate or reset is freed, and one whose logging set-up (componentEnvironment, loggingOn)
-differs is instantiated anew: the FMU keeps those of its first fmi2Instantiate. The kept
-instances are freed when the process exits.
+slave object), saving the library look-up and fmi2Instantiate. Only this product's FMUs are
+kept (their guard library exports dynplat_guard_step): another FMU's fmi2Reset may keep state
+that a fresh instance would not have, so its instances are freed as outside. An instance that
+failed to terminate or reset is freed, and one whose logging set-up (componentEnvironment,
+loggingOn) differs is instantiated anew: the FMU keeps those of its first fmi2Instantiate. The
+kept instances are freed when the process exits.
 
 Stepping: `StepCalls` holds one instance's per-step calls prebuilt, for a loop that calls the
 C functions itself.
@@ -228,7 +230,8 @@ def close(slave: FMU2Slave) -> None:
             terminated = True
         except Exception:  # noqa: BLE001 - an FMU that failed may refuse to terminate; free it anyway
             terminated = False
-        if terminated and _reusing[0] and hasattr(slave, "dynplat_logging"):
+        ours = hasattr(slave.dll, "dynplat_guard_step")   # see the module's "Reuse"
+        if terminated and _reusing[0] and ours and hasattr(slave, "dynplat_logging"):
             slave.dynplat_kept = True
             _keep(slave)
             return

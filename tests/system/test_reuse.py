@@ -1,6 +1,7 @@
 """Instances reused through fmi2Reset (fmu/host.py "Reuse", what a sweep's worker does): a case
 run on the instances another case left gives the fresh instances' result bit for bit, every
-column, also after a case that failed; a failed instance is not kept."""
+column, also after a case that failed; a failed instance is not kept, nor is an FMU without the
+product's guard."""
 from __future__ import annotations
 
 import numpy as np
@@ -65,3 +66,45 @@ def test_after_a_failed_case_the_next_is_still_the_fresh_one(sea):
         host.free_kept_instances()
     assert_bit_identical(reused, fresh)
     assert not host.kept_instances()
+
+
+PLAIN_SLAVE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Counter(Fmi2Slave):
+    """A plain pythonfmu FMU (no guard library): it counts its steps."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.steps = 0.0
+        self.register_variable(Real("steps", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.steps += 1.0
+        return True
+'''
+
+
+def test_another_vendors_fmu_is_never_kept(tmp_path):
+    """Its fmi2Reset is not known to leave it as a fresh instance: it gets fresh instances."""
+    from fmpy import extract, read_model_description
+    from pythonfmu.builder import FmuBuilder
+    script = tmp_path / "counter.py"
+    script.write_text(PLAIN_SLAVE)
+    fmu = FmuBuilder.build_FMU(script, dest=tmp_path / "out")
+    md, folder = read_model_description(str(fmu)), extract(str(fmu), unzipdir=str(tmp_path / "x"))
+    recorder = host.LogRecorder()
+    _, callbacks = recorder.callbacks()
+    try:
+        with host.reusing_instances():
+            for _ in range(2):
+                slave = host.open_instance(folder, md, "Counter", callbacks)
+                slave.setupExperiment(startTime=0.0)
+                slave.enterInitializationMode()
+                slave.exitInitializationMode()
+                slave.doStep(0.0, 0.1)
+                host.close(slave)
+                assert not host.kept_instances() and slave.dll is None   # freed and unloaded
+    finally:
+        host.restore_console_logger()
