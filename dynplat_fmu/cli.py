@@ -94,7 +94,7 @@ def _build(args) -> None:
     if args.readme:
         readme = Path(args.readme)
         if not readme.is_file():
-            raise UserError(f"no README at {readme}")
+            raise UserError(f"no port-table file at {readme}")
         print(f"{'updated' if update_readme(readme, built) else 'unchanged'} {readme}")
 
 
@@ -465,7 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     build.add_argument("--output-dir", default="fmus", help="FMU folder (default: fmus)")
     build.add_argument("--ssp-dir", default=str(REPO_SSP), help="SSP folder (default: ssp)")
     build.add_argument("--no-ssp", action="store_true", help="build the FMUs only")
-    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this README")
+    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this Markdown file (docs/ports.md)")
     build.add_argument("--cross-check", metavar="DIR",
                        help="also write fmi-cross-check artefacts (DIR/2.0/cs/linux64/dynplat-fmu/<version>/...)")
     build.add_argument("--container", nargs="?", const="DynamicPlatform", metavar="SCENARIO",

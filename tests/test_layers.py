@@ -1,4 +1,4 @@
-"""The package's layers run one way (README "Layers"): a module imports only from its own layer
+"""The package's layers run one way (docs/architecture.md): a module imports only from its own layer
 or one below, at the top of the module, and no two modules import each other."""
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def layer(module: str) -> int:
                     best is None or len(prefix) > len(best[1])):
                 best = (i, prefix)
     if best is None:
-        raise AssertionError(f"{module} belongs to no layer: add it to LAYERS and to README 'Layers'")
+        raise AssertionError(f"{module} belongs to no layer: add it to LAYERS and to docs/architecture.md")
     return best[0]
 
 

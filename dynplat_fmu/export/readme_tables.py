@@ -1,7 +1,7 @@
-"""Port tables for the README, generated from the built FMUs' modelDescription.xml.
+"""Port tables for docs/ports.md, generated from the built FMUs' modelDescription.xml.
 
-The README holds each table between `<!-- ports:Model -->` and `<!-- /ports:Model -->`;
-`dynplat build --readme README.md` rewrites them, and a test checks they are current.
+The page holds each table between `<!-- ports:Model -->` and `<!-- /ports:Model -->`;
+`dynplat build --readme docs/ports.md` rewrites them, and a test checks they are current.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def port_table(fmu: Path) -> str:
 
 
 def update_readme(readme: Path, fmus: dict[str, Path]) -> bool:
-    """Rewrite the marked port tables of `readme`; returns True when the file changed."""
+    """Rewrite the marked port tables of the Markdown file `readme`; returns True when it changed."""
     text = readme.read_text()
     new = text
     for model, fmu in fmus.items():

@@ -1,4 +1,4 @@
-"""The dynplat command line and the generated README tables."""
+"""The dynplat command line and the generated port tables (docs/ports.md)."""
 import shutil
 import subprocess
 import sys
@@ -9,10 +9,10 @@ from dynplat_fmu.export.readme_tables import update_readme
 REPO = Path(__file__).resolve().parents[2]
 
 
-def test_readme_port_tables_are_current(built_fmus, tmp_path):
-    copy = tmp_path / "README.md"
-    shutil.copy(REPO / "README.md", copy)
-    assert not update_readme(copy, built_fmus), "README port tables are stale: run dynplat build --readme README.md"
+def test_port_tables_are_current(built_fmus, tmp_path):
+    copy = tmp_path / "ports.md"
+    shutil.copy(REPO / "docs" / "ports.md", copy)
+    assert not update_readme(copy, built_fmus), "port tables are stale: run dynplat build --readme docs/ports.md"
     assert "| `V1` | input | Real | V |" in copy.read_text()
 
 
