@@ -103,7 +103,7 @@ def _build(args) -> None:
     if args.readme:
         readme = Path(args.readme)
         if not readme.is_file():
-            raise UserError(f"no README at {readme}")
+            raise UserError(f"no port-table file at {readme}")
         print(f"{'updated' if update_readme(readme, built) else 'unchanged'} {readme}")
 
 
@@ -553,7 +553,7 @@ def parser() -> _Parser:
     build.add_argument("--output-dir", default=str(BUILT_FMUS), help=f"FMU folder (default: {BUILT_FMUS})")
     build.add_argument("--ssp-dir", default=str(REPO_SSP), help="SSP folder (default: ssp)")
     build.add_argument("--no-ssp", action="store_true", help="build the FMUs only")
-    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this README (default: none)")
+    build.add_argument("--readme", metavar="FILE", help="also rewrite the port tables in this Markdown file, e.g. docs/ports.md (default: none)")
     build.add_argument("--cross-check", metavar="DIR",
                        help="also write fmi-cross-check artefacts (DIR/2.0/cs/linux64/dynplat-fmu/<version>/...) "
                             "(default: none)")

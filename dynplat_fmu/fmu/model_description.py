@@ -24,6 +24,12 @@ CAPABILITIES = {
 VENDOR_TOOL = "dynplat-fmu"
 
 
+def real_text(value: float) -> str:
+    """The shortest text that reads back as exactly `value` ("0", "0.026179938779914945")."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
 def enrich(root: ET.Element, ports: tuple[Port, ...], default_step: float, input_sampling: str = "start") -> ET.Element:
     """Add units, ranges, dependencies and InitialUnknowns to pythonfmu's XML tree (in place),
     and a vendor annotation telling the product's master when the inputs are sampled."""
@@ -38,12 +44,12 @@ def enrich(root: ET.Element, ports: tuple[Port, ...], default_step: float, input
             if port.unit not in UNITS:
                 raise ValueError(f"unit {port.unit!r} of {port.name} has no UnitDefinition")
             typed.set("unit", port.unit)
-            if typed.get("start") is not None:   # pythonfmu writes 16 digits: repr round-trips
-                typed.set("start", repr(float(port.start)))
+            if typed.get("start") is not None:   # pythonfmu writes 16 digits, which may not round-trip
+                typed.set("start", real_text(port.start))
         for bound in ("min", "max"):
             value = getattr(port, bound)
             if value is not None:
-                typed.set(bound, repr(float(value)) if port.type == REAL else str(int(value)))
+                typed.set(bound, real_text(value) if port.type == REAL else str(int(value)))
 
     cosim = root.find("CoSimulation")
     cosim.attrib.update(CAPABILITIES)
