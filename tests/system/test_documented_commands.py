@@ -24,10 +24,10 @@ import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
-from importlib.util import module_from_spec, spec_from_file_location
 from pathlib import Path
 
 import pytest
+from acme_ship import build_acme_ship
 
 REPO = Path(__file__).resolve().parents[2]
 DOCUMENTS = [REPO / "README.md"] + sorted(p for p in (REPO / "docs").glob("*.md") if p.name != "api.md")
@@ -111,19 +111,15 @@ def _project_files() -> list[str]:
 
 
 def _vendor_fmu(folder: Path) -> None:
-    """MyShip.fmu, the vendor vessel FMU docs/vendor_vessel.md uses: the plain-pythonfmu FMU of
-    tests/interop/test_vessel_swap.py (CG heave up in m, bow-down pitch in degrees, their rates)."""
+    """MyShip.fmu, the vendor vessel FMU docs/vendor_vessel.md uses: Acme's plain-pythonfmu FMU
+    (tests/acme_ship.py: CG heave up in m, bow-down pitch in degrees, their rates) moving as in
+    tests/interop/test_vessel_swap.py (a deck point 40 m forward, 6 m up, 0.2 m and 2 deg at 6 rad/s)."""
     if (folder / "MyShip.fmu").is_file():
         return
-    from pythonfmu.builder import FmuBuilder
-    spec = spec_from_file_location("vessel_swap_vendor", REPO / "tests" / "interop" / "test_vessel_swap.py")
-    swap = module_from_spec(spec)
-    spec.loader.exec_module(swap)
-    script = folder / "my_ship_docs_test.py"      # a unique module name: pythonfmu FMUs share sys.modules
-    script.write_text(swap.VENDOR_SCRIPT)
-    built = Path(FmuBuilder.build_FMU(script, dest=folder / "_vendor_build"))
+    (folder / "_vendor_build").mkdir()
+    built = build_acme_ship(folder / "_vendor_build", "my_ship_docs_test", deck_heave=0.2, pitch_deg=2.0,
+                            omega=6.0, deck_x=40.0, deck_z=6.0)
     shutil.move(built, folder / "MyShip.fmu")
-    swap._with_units(folder / "MyShip.fmu")
 
 
 PREPARE = {"vendor_vessel.md": _vendor_fmu}   # what a document takes for granted beside the product
