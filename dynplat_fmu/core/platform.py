@@ -112,6 +112,11 @@ class PlatformModel:
         p = self.p
         return base_terms(*base, p.a, p.h)
 
+    def _base_terms_at(self, base, tau):
+        """base_terms of the base motion `tau` s into the step (_base_at), in one call."""
+        p = self.p
+        return base_terms(*self._base_at(base, tau), p.a, p.h)
+
     def _dynamics(self, V1, V2, m_L, d_L, F_L, T_L):
         """accel(x, theta, x_dot, theta_dot, base_terms, detail=False) -> X_ddot for voltages and
         payload held over a step: the terms fixed over the step formed once here, the
@@ -180,22 +185,29 @@ class PlatformModel:
 
     def step(self, h, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0):
         """Advance the state by h seconds (check_step) with amplifier voltages V1, V2 held."""
+        self._integrate(h, self._dynamics(V1, V2, m_L, d_L, F_L, T_L), base)
+
+    def step_and_read(self, h, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> tuple:
+        """step(), then signal_values() at the new state for the base at the end of the step
+        (base_at_end): what the FMU outputs after each step, its held terms formed once."""
+        accel = self._dynamics(V1, V2, m_L, d_L, F_L, T_L)
+        self._integrate(h, accel, base)
+        return self._values(accel, V1, V2, self._base_at(base, h))
+
+    def _integrate(self, h, accel, base):
+        """RK4 over h (s) with the held dynamics `accel` (_dynamics) and base motion `base`."""
         ratio = h / self.max_substep
         if not ratio <= MAX_SUBSTEPS + 1e-9:
             self.check_step(h)
         n = max(self.n_substeps, math.ceil(ratio - 1e-9))
         dt = h / n
         hd, w = 0.5 * dt, dt / 6.0
-        accel = self._dynamics(V1, V2, m_L, d_L, F_L, T_L)
-        at = self._base_terms
-        if self.hold_base:
-            b0 = bm = b1 = at(base)
-        else:
-            b0 = at(base)
+        at = self._base_terms_at
+        b0 = bm = b1 = at(base, 0.0)   # a held base: one instant for every stage
         x, th, xd, thd = self.state
         for k in range(n):
             if not self.hold_base:  # b0 is the last substep's b1: the same instant
-                bm, b1 = at(self._base_at(base, (k + 0.5) * dt)), at(self._base_at(base, (k + 1) * dt))
+                bm, b1 = at(base, (k + 0.5) * dt), at(base, (k + 1) * dt)
             a1x, a1t = accel(x, th, xd, thd, b0)
             v2x, v2t = xd + hd * a1x, thd + hd * a1t
             a2x, a2t = accel(x + hd * xd, th + hd * thd, v2x, v2t, bm)
@@ -210,22 +222,29 @@ class PlatformModel:
             b0 = b1
         self.state = [x, th, xd, thd]
 
+    def signal_values(self, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> tuple:
+        """signals() as one flat tuple, in the order of PlantSignals.__slots__."""
+        return self._values(self._dynamics(V1, V2, m_L, d_L, F_L, T_L), V1, V2, base)
+
     def signals(self, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> PlantSignals:
         """All true signals at the current state for held voltages V1, V2 and base motion `base`."""
+        s = PlantSignals()
+        for name, value in zip(PlantSignals.__slots__, self.signal_values(V1, V2, base, m_L, d_L, F_L, T_L)):
+            setattr(s, name, value)
+        return s
+
+    def _values(self, accel, V1, V2, base) -> tuple:
         p = self.p
         x, th, xd, thd = self.state
-        x_ddot, th_ddot, ((l1, ld1, F1, I1), (l2, ld2, F2, I2)) = self.accelerations(
-            x, th, xd, thd, V1, V2, base, m_L, d_L, F_L, T_L, detail=True)
+        x_ddot, th_ddot, ((l1, ld1, F1, I1), (l2, ld2, F2, I2)) = accel(x, th, xd, thd, self._base_terms(base), True)
         y, y_dot, y_ddot, phi, phi_dot, phi_ddot = base
-        s = PlantSignals()
-        s.x, s.theta, s.x_dot, s.theta_dot, s.x_ddot, s.theta_ddot = x, th, xd, thd, x_ddot, th_ddot
-        s.l1, s.l2, s.l1_dot, s.l2_dot, s.F1, s.F2, s.I1, s.I2 = l1, l2, ld1, ld2, F1, F2, I1, I2
-        s.alpha1, s.alpha2 = interior_angles(x, th, y, phi, p.R, p.a, p.h)
-        s.a_P1, s.a_P2 = end_accelerations(x_ddot, th, thd, th_ddot, p.R)
-        s.a_B1, s.a_B2 = end_accelerations(y_ddot, phi, phi_dot, phi_ddot, p.a)
-        s.y, s.phi = y, phi
-        s.stroke_alarm = (abs(l1 - self.l_nominal[0]) > p.stroke) or (abs(l2 - self.l_nominal[1]) > p.stroke)
-        return s
+        alpha1, alpha2 = interior_angles(x, th, y, phi, p.R, p.a, p.h)
+        a_P1, a_P2 = end_accelerations(x_ddot, th, thd, th_ddot, p.R)
+        a_B1, a_B2 = end_accelerations(y_ddot, phi, phi_dot, phi_ddot, p.a)
+        l1_nominal, l2_nominal = self.l_nominal
+        stroke_alarm = (abs(l1 - l1_nominal) > p.stroke) or (abs(l2 - l2_nominal) > p.stroke)
+        return (x, th, xd, thd, x_ddot, th_ddot, l1, l2, ld1, ld2, F1, F2, I1, I2, alpha1, alpha2,
+                a_P1, a_P2, a_B1, a_B2, y, phi, stroke_alarm)
 
     def base_at_end(self, base, h):
         """The base motion the plant assumes at the end of a step of h seconds (for its outputs)."""

@@ -147,19 +147,19 @@ class _PlatformCore:
         self.sample_time = h
 
     def advance(self, h, inputs):
-        split = V1, V2, base, m_L, d_L, F_L, T_L = self._split(inputs)
-        self.model.step(h, V1, V2, base, m_L, d_L, F_L, T_L)
-        return self._outputs(split, h)
+        V1, V2, base, m_L, d_L, F_L, T_L = self._split(inputs)
+        return self._outputs(V1, V2, self.model.step_and_read(h, V1, V2, base, m_L, d_L, F_L, T_L))
 
     def outputs(self, inputs, h):
         """Outputs at the current state; the base is extrapolated over the h just stepped."""
-        return self._outputs(self._split(inputs), h)
+        V1, V2, base, m_L, d_L, F_L, T_L = self._split(inputs)
+        return self._outputs(V1, V2, self.model.signal_values(V1, V2, self.model.base_at_end(base, h),
+                                                              m_L, d_L, F_L, T_L))
 
-    def _outputs(self, split, h):
-        V1, V2, base, m_L, d_L, F_L, T_L = split
-        base = self.model.base_at_end(base, h)
-        s = self.model.signals(V1, V2, base, m_L, d_L, F_L, T_L)
-        measured = self.sensors.measure((s.x - s.y, s.theta - s.phi, s.a_P1, s.a_P2, s.a_B1, s.a_B2, s.F1, s.F2,
-                                         s.I1, s.I2, s.alpha1, s.alpha2, s.l1, s.l2))
-        return [s.x, s.x_dot, s.x_ddot, s.theta, s.theta_dot, s.theta_ddot, s.l1_dot, s.l2_dot, V1, V2,
-                *measured, s.stroke_alarm]
+    def _outputs(self, V1, V2, signals):
+        """The FMU's outputs from the plant's signal_values() for the held voltages V1, V2."""
+        (x, theta, x_dot, theta_dot, x_ddot, theta_ddot, l1, l2, l1_dot, l2_dot, F1, F2, I1, I2, alpha1, alpha2,
+         a_P1, a_P2, a_B1, a_B2, y, phi, stroke_alarm) = signals
+        measured = self.sensors.measure((x - y, theta - phi, a_P1, a_P2, a_B1, a_B2, F1, F2, I1, I2, alpha1, alpha2,
+                                         l1, l2))
+        return [x, x_dot, x_ddot, theta, theta_dot, theta_ddot, l1_dot, l2_dot, V1, V2, *measured, stroke_alarm]
