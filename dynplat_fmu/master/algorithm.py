@@ -64,9 +64,16 @@ class GaussSeidel:
     def step(self, execution, t: float, h: float):
         values = execution.values
         at_t = list(values)
-        for name in self.order:
-            inst = execution.instances[name]
-            execution.advance(inst, values if inst.end_sampled else at_t, t, h)
+        advance = execution.advance
+        for inst, end_sampled in self._plan(execution):
+            advance(inst, values if end_sampled else at_t, t, h)
+
+    def _plan(self, execution) -> list:
+        """(instance, end_sampled) in stepping order, looked up once per execution."""
+        if getattr(self, "_planned_for", None) is not execution:
+            self._planned_for = execution
+            self._steps = [(execution.instances[name], execution.instances[name].end_sampled) for name in self.order]
+        return self._steps
 
 
 class Jacobi:

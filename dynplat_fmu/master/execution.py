@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import functools
 import hashlib
 import operator
 import os
@@ -190,8 +191,12 @@ class Instance:
         self.in_identity = all(factor == 1.0 and offset == 0.0 for _, factor, offset in self.in_map)
         slots = [slot for slot, _, _ in self.in_map]
         self.in_gather = operator.itemgetter(*slots) if len(slots) > 1 else (lambda values: (values[slots[0]],))
-        self.calls = host.StepCalls(self.fmu, [vr for vr, _, _, _ in self.inputs],
-                                    [self.variables[n].valueReference for n in self.outputs], c_time, c_step)
+        calls = self.calls = host.StepCalls(self.fmu, [vr for vr, _, _, _ in self.inputs],
+                                            [self.variables[n].valueReference for n in self.outputs], c_time, c_step)
+        # Bound once: advance() runs them every step.
+        self.in_fill = functools.partial(calls.in_pack, calls.in_values, 0)
+        self.out_slice = slice(self.slot, self.slot + calls.n_out)
+        self.out_read = calls.out_view.tolist if calls.n_out else None
 
 
 class Execution:
@@ -370,6 +375,8 @@ class Execution:
             inst.inputs.sort()  # by value reference: consecutive inputs reach the FMU as one run
         self.recorded = list(dict.fromkeys(record))
         self._row_plan = self._plan_rows()
+        none = len(self.values)  # the index of the None that row() appends to the store
+        self._row_gather = operator.itemgetter(*[self.slots.get(n, none) for n in self.recorded], none)
         self._row_arguments = []  # per _row_plan entry, the fmi2GetReal arguments for Reals (initialize)
 
     def _plan_rows(self):
@@ -442,16 +449,18 @@ class Execution:
             return
         if calls.n_in:
             if inst.in_identity:
-                calls.in_pack(calls.in_values, 0, *inst.in_gather(values))
+                inst.in_fill(*inst.in_gather(values))
             else:
                 self._fill_inputs(inst, values)
-        self._c_time.value, self._c_step.value = t, h
+        self._c_time.value = t
+        if h != self._c_step.value:
+            self._c_step.value = h
         status = calls.fused_step(*calls.fused_args)
         if status > 1:
             what = ("fmi2SetReal", f"fmi2DoStep({t:.6g}, {h:.6g})", "fmi2GetReal")[calls.failed_call.value]
             self.check(inst, status, what)
-        if calls.n_out:
-            self.values[inst.slot:inst.slot + calls.n_out] = calls.out_view.tolist()
+        if inst.out_read is not None:
+            self.values[inst.out_slice] = inst.out_read()
 
     def _fill_inputs(self, inst: Instance, values: list):
         calls = inst.calls
@@ -498,8 +507,9 @@ class Execution:
 
     def row(self) -> list:
         """The recorded variables now, in `recorded` order."""
-        values, slots = self.values, self.slots
-        row = [values[slots[n]] if n in slots else None for n in self.recorded]
+        # One C gather over the store with a None appended, which the columns read by FMI calls take.
+        row = list(self._row_gather(self.values + [None]))
+        row.pop()  # the gather's extra None (it keeps itemgetter's result a tuple for one column too)
         for (inst, type_, vrs, columns), arguments in zip(self._row_plan, self._row_arguments):
             if arguments:  # through the C functions the step uses, with prebuilt arguments
                 getter, name, *arguments = arguments
