@@ -60,6 +60,7 @@ class GaussSeidel:
 
     def __init__(self, order: list[str]):
         self.order = order
+        self._planned_for, self._steps = None, []
 
     def step(self, execution, t: float, h: float):
         values = execution.values
@@ -70,7 +71,7 @@ class GaussSeidel:
 
     def _plan(self, execution) -> list:
         """(instance, end_sampled) in stepping order, looked up once per execution."""
-        if getattr(self, "_planned_for", None) is not execution:
+        if self._planned_for is not execution:
             self._planned_for = execution
             self._steps = [(execution.instances[name], execution.instances[name].end_sampled) for name in self.order]
         return self._steps
