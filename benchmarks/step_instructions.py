@@ -6,7 +6,7 @@ Start-up (imports, extraction, instantiation, initialisation) is excluded by cou
 different length and dividing the difference by the difference in steps. Both runs record at
 100 Hz, as `benchmarks/system_rtf.py` does. Usage (after `dynplat build`):
 
-    python benchmarks/step_instructions.py [ssp/fig16.ssp] [--short 0.1] [--long 0.3]
+    python benchmarks/step_instructions.py [ssp/fig16.ssp] [--short 0.2] [--long 1]
     python benchmarks/step_instructions.py ssp/fig16.ssp --package-root /path/to/other/checkout
 
 `--package-root` counts another checkout's code (its dynplat_fmu and the archive given), to
@@ -49,8 +49,9 @@ def instructions(ssp: Path, stop: float, package_root: Path | None, workdir: Pat
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("ssp", nargs="?", default="ssp/fig16.ssp")
-    parser.add_argument("--short", type=float, default=0.1, help="simulated seconds of the short run (default 0.1)")
-    parser.add_argument("--long", type=float, default=0.3, help="simulated seconds of the long run (default 0.3)")
+    # 1200 steps between the runs: a count that start-up variations (imports, first-call caches) barely move
+    parser.add_argument("--short", type=float, default=0.2, help="simulated seconds of the short run (default 0.2)")
+    parser.add_argument("--long", type=float, default=1.0, help="simulated seconds of the long run (default 1)")
     parser.add_argument("--package-root", type=Path, help="a checkout whose dynplat_fmu is counted instead")
     args = parser.parse_args()
     if not shutil.which("valgrind"):
