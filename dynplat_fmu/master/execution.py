@@ -157,7 +157,12 @@ class _Messages:
             self.echo_message(name, status, text)
 
     def echo_message(self, name, status, text):
-        print(f"[{host.STATUS[status] if status < len(host.STATUS) else status}] {name}: {text}")
+        try:
+            print(f"[{host.STATUS[status] if status < len(host.STATUS) else status}] {name}: {text}")
+        except BrokenPipeError:
+            # A reader that closed the pipe (`| head`) wants no more; raised inside fmpy's C
+            # callback the error would only be printed as a traceback, and the run goes on.
+            self.lowest_shown = len(host.STATUS)
 
     def take(self, name: str) -> str:
         return self.last.pop(name, "")

@@ -293,3 +293,25 @@ def test_repeated_runs_load_each_fmu_library_once(loop_ssp, tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     first, after = map(int, run.stdout.split())
     assert first >= 3 and after == first
+
+
+def test_fmu_messages_into_a_closed_pipe_end_quietly(monkeypatch):
+    # `dynplat simulate ... | head`: once the reader is gone, the FMUs' messages stop, with no
+    # BrokenPipeError escaping into fmpy's C logging callback.
+    class ClosedPipe:
+        writes = 0
+
+        def write(self, text):
+            ClosedPipe.writes += 1
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            pass
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    messages = execution._Messages(lowest_shown=0)
+    for _ in range(3):
+        messages._log(None, b"Platform", 1, b"logAll", b"Platform: a warning")
+    assert ClosedPipe.writes == 1
+    messages._log(None, b"Platform", 3, b"logAll", b"Platform: an error")
+    assert messages.take("Platform") == "an error"
