@@ -101,9 +101,8 @@ class Result(Mapping):
                 "parameters": self.parameters}
 
     def to_pandas(self):
-        """The signals as a pandas DataFrame, a "time" column first (pandas is an optional
-        dependency: pip install dynplat-fmu[pandas])."""
-        import pandas as pd   # optional: only this method needs it
+        """The signals as a pandas DataFrame, a "time" column first."""
+        import pandas as pd   # imported on use: a run without it starts faster
         return pd.DataFrame({name: self[name] for name in self})
 
 
