@@ -145,7 +145,8 @@ def heatmaps(cells: pd.DataFrame, limits: Limits, path: str | Path) -> Path:
         ax.set_title(title)
         ax.set_xlabel("Tp full scale, s")
         ax.set_ylabel("Hs full scale, m")
-    figure.suptitle("Operability (dashed: limit contour): " + "; ".join(limits.lines()[:3]), fontsize=10)
+    heave, pitch, alarm = limits.lines()[:3]
+    figure.suptitle(f"Operability (dashed: the limit contour). Limits: {heave};\n{pitch}; {alarm}", fontsize=10)
     figure.savefig(path, dpi=80)
     return Path(path)
 
