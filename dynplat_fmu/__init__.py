@@ -13,7 +13,7 @@ Layers, lowest first; a module imports only from its own layer or one below
   master/      the co-simulation master
   metrics, plots, summary   figures, pictures and the run summary of a result
   api          the public Python API: simulate() and its Result
-  export/, compliance/, sweep/   OSP files, container FMU, cross-check, README tables;
+  export/, compliance/, sweep/   OSP files, container FMU, cross-check, the port tables of docs/ports.md;
                compliance checks; parameter sweeps on Dask and operability maps
   cli          the `dynplat` command
 """

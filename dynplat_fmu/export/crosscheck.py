@@ -45,7 +45,7 @@ INPUT_RATE = 100.0          # input tables are sampled at 100 Hz; fmpy interpola
 REL_TOL = 1e-6              # only informative: the FMUs are fixed-step
 MAX_BYTES = 1_000_000
 
-V_STATIC = 0.8966           # V on both actuators holds the unloaded platform still (README)
+V_STATIC = 0.8966           # V on both actuators holds the unloaded platform still (docs/importing.md)
 OMEGA = 6.0                 # rad/s, the paper's base frequency
 ALPHA0 = 1.460139105621001  # rad, actuator angle at the centred pose
 M_P, J_P, A_HALF, G = 9.1392, 0.37326, 0.25, 9.80665

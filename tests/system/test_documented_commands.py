@@ -1,4 +1,4 @@
-"""Every command of README.md and docs/*.md runs as written (docs/api.md's Python blocks share
+"""Every command of README.md, docs/*.md and ssp/README.md runs as written (docs/api.md's Python blocks share
 one namespace and run in test_api_docs.py).
 
 The convention, stated for readers in docs/user_guide.md:
@@ -13,7 +13,7 @@ The convention, stated for readers in docs/user_guide.md:
 - `# prints: TEXT` on a line: the block's output must contain TEXT (where a document states a
   number, the run shows it).
 
-The blocks run in document order (README.md, then docs/ by name) in one scratch copy of the
+The blocks run in document order (README.md, then docs/ by name, then ssp/README.md) in one scratch copy of the
 project folder, after the README's first command has built fmus/ and ssp/ there. Its leading
 `pip install … &&` is what the test environment already did; the README's test command is not
 run here (it is this suite) but must be `.ci/run`'s.
@@ -30,7 +30,8 @@ import pytest
 from acme_ship import build_acme_ship
 
 REPO = Path(__file__).resolve().parents[2]
-DOCUMENTS = [REPO / "README.md"] + sorted(p for p in (REPO / "docs").glob("*.md") if p.name != "api.md")
+DOCUMENTS = ([REPO / "README.md"] + sorted(p for p in (REPO / "docs").glob("*.md") if p.name != "api.md")
+             + [REPO / "ssp" / "README.md"])
 LONG = os.environ.get("DYNPLAT_LONG_DOCS") == "1"
 TIMEOUT = 1800                      # s, one block
 FENCE = re.compile(r"^(?P<indent>[ \t]*)```(?P<lang>[\w-]*)[ \t]*\n(?P<body>.*?)^(?P=indent)```[ \t]*$", re.M | re.S)
