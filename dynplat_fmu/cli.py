@@ -479,7 +479,8 @@ def _sweep_engine_options(parser) -> None:
     parser.add_argument("--stop-time", type=float, help="s (default: the SSP's)")
     parser.add_argument("--step-size", type=float, help="communication step in s (default: the SSP's)")
     parser.add_argument("--decimation", type=int, default=1,
-                        help="record every n-th step for the metrics (default 1, as dynplat simulate)")
+                        help="record every n-th step for the metrics (default 1: every step, where dynplat simulate "
+                             "records every 2 ms)")
     parser.add_argument("--set", action="append", metavar="INSTANCE.VAR=VALUE",
                         help="the same in every case, repeatable (default: the SSP's bindings)")
     engine = parser.add_mutually_exclusive_group()

@@ -67,7 +67,7 @@ def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None 
     ssp : the SSP archive's bytes, or the path of an archive or folder.
     parameters : {"Instance.variable": value}.
     stop_time, step_size : s, None for the SSP's.
-    decimation : record every n-th step for the metrics (1: every step, as `dynplat simulate`).
+    decimation : record every n-th step for the metrics (1: every step; `dynplat simulate` records every 2 ms).
     series_decimation : also return every n-th recorded row of the result as CSV text (key "series").
     fail_on_alarm : a run whose summary warns (end stops, saturation, ...) is a failed case.
     reuse_instances : run on the instances an earlier case in this process left (fmi2Reset) and
