@@ -145,9 +145,9 @@ class _SampleHistory:
         """The signal a tap's delay before the newest sample (linear interpolation); zero
         before the start of the history."""
         whole, fraction = tap
-        samples, newest = self._samples, self._newest
-        newer = samples[(newest - whole) % len(samples)]
-        older = samples[(newest - whole - 1) % len(samples)]
+        samples = self._samples
+        i = (self._newest - whole) % len(samples)
+        newer, older = samples[i], samples[i - 1]   # i - 1 = -1 is the last slot, as modulo the length
         return newer + fraction * (older - newer)
 
     def delayed(self, delay: float) -> float:

@@ -294,7 +294,7 @@ class Instrumentation:
                     p = high
                 play[j] = values[k] = p
         else:
-            play[:] = [values[k] for k in _FORCE_CHANNELS]
+            play[:] = map(values.__getitem__, _FORCE_CHANNELS)  # no comprehension: values stays a fast local
         offset = self.settings.offset_accel_platform
         if offset:
             values[_A_P1] += offset
@@ -307,7 +307,8 @@ class Instrumentation:
         # Box-Muller pairs from rng.random (the spare kept in rng.gauss_next) and mu + z·sigma.
         rng = self._rng
         uniform, spare = rng.random, rng.gauss_next
-        top, last, out = self._top, self._last, []
+        # Each reading overwrites its own true value in `values` (fresh above), so no list is built.
+        top, last = self._top, self._last
         for (k, biquad, s, lo, lsb, inv_lsb, top_level), v in zip(self._channels, values):
             if s:
                 if spare is None:
@@ -326,16 +327,16 @@ class Instrumentation:
             # ADC: _quantise(v, lo, lsb, inv_lsb, top) written out (a call per channel is slow).
             q = (v - lo) * inv_lsb
             if q >= top:
-                out.append(top_level)
+                values[k] = top_level
             elif q > 0.0:
-                out.append(lo + floor(q + 0.5) * lsb)
+                values[k] = lo + floor(q + 0.5) * lsb
             elif q <= 0.0:
-                out.append(lo)
+                values[k] = lo
             else:
-                out.append(math.nan)
+                values[k] = math.nan
         rng.gauss_next = spare
         self._started = True
-        return out
+        return values
 
     def command(self, V1: float, V2: float) -> tuple[float, float]:
         """Voltage commands (V) as the DAC outputs them: identity in ideal mode; in rig mode
