@@ -61,7 +61,7 @@ import math
 import warnings
 
 from .block_parts import Enable, HatParameters, InputGuard
-from .kinematics import actuators, interior_angles
+from .kinematics import actuators, actuators_at, base_terms, interior_angles
 
 MAX_LEAD = 1.0   # s, the longest extrapolation of the base motion (module docstring)
 
@@ -146,9 +146,9 @@ class Feedforward:
         if tau:
             y, y_dot = y + tau * (y_dot + 0.5 * tau * y_ddot), y_dot + tau * y_ddot
             phi, phi_dot = phi + tau * (phi_dot + 0.5 * tau * phi_ddot), phi_dot + tau * phi_ddot
-        # demand(y, ...) without the extra call (every step)
-        _, ld1, _, _, ldd1, _, ld2, _, _, ldd2 = actuators(0.0, 0.0, 0.0, 0.0, y, y_dot, y_ddot, phi, phi_dot,
-                                                           phi_ddot, hats.R, hats.a, hats.h)
+        # demand(y, ...) without its two calls (every step): actuators() is actuators_at() of base_terms()
+        _, ld1, _, _, ldd1, _, ld2, _, _, ldd2, _, _ = actuators_at(
+            0.0, 0.0, 0.0, 0.0, base_terms(y, y_dot, y_ddot, phi, phi_dot, phi_ddot, hats.a, hats.h), hats.R)
         gain_b, gain_f, gain_emf = self._gain_b, self._gain_f, self._gain_emf
         C_B1, C_B2 = gain_b * ldd1, gain_b * ldd2
         C_F1, C_F2 = gain_f * ld1, gain_f * ld2
