@@ -1,4 +1,5 @@
 """A small SSP system and archive edits shared by the master's and the command line's tests."""
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -27,3 +28,12 @@ def rewritten(archive: Path, target: Path, member: str, edit) -> Path:
             data = src.read(item)
             dst.writestr(item, edit(data) if item == member else data)
     return target
+
+
+def copy_fmus(built_fmus: dict, folder: Path) -> Path:
+    """folder/fmus holding a copy of every built FMU (beside a test's own archives and vendor FMUs)."""
+    fmus = folder / "fmus"
+    fmus.mkdir()
+    for path in built_fmus.values():
+        shutil.copy(path, fmus)
+    return fmus

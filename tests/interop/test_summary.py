@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 import pytest
+from archives import copy_fmus
 
 from dynplat_fmu.scenarios import scenarios
 from dynplat_fmu.ssp.model import Component, Connection, Connector, LinearTransformation, Parameter, System
@@ -142,10 +143,7 @@ def runs(built_fmus, vendor_fmu, tmp_path_factory):  # noqa: F811
     """{name: (completed process, summary JSON, result CSV path)} of fig16 as shipped ("fig16") and
     of each mistake, every one run with --fail-on-alarm and --summary-json."""
     work = tmp_path_factory.mktemp("summary_runs")
-    fmu_dir = work / "fmus"
-    fmu_dir.mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, fmu_dir)
+    fmu_dir = copy_fmus(built_fmus, work)
     shutil.copy(vendor_fmu, fmu_dir / "Vessel.fmu")
     systems = {"fig16": scenarios()["fig16"], **{k: make() for k, make in MISTAKES.items()}}
     out = {}

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from archives import copy_fmus
 
 from dynplat_fmu.master import simulate
 from dynplat_fmu.scenarios import component, scenarios
@@ -120,10 +121,7 @@ def runs(built_fmus, vendor_fmu, scenario_archive, tmp_path_factory):
     """{"nominal": fig16 as shipped, 10.0 / 50.0: the vendor's system at that update rate (Hz) with the
     adapter's defaults, "10 Hz fast": at 10 Hz with FAST_CLEAN}."""
     work = tmp_path_factory.mktemp("vendor_runs")
-    fmu_dir = work / "fmus"
-    fmu_dir.mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, fmu_dir)
+    fmu_dir = copy_fmus(built_fmus, work)
     shutil.copy(vendor_fmu, fmu_dir / "Vessel.fmu")
     record = ["Platform.x", "Platform.theta", "Platform.stroke_alarm", "BaseEstimator.omega_est"]
     results = {"nominal": simulate(scenario_archive("fig16"), stop_time=STOP, decimation=3, progress=False,

@@ -11,7 +11,6 @@ import contextlib
 import dataclasses
 import io
 import math
-import shutil
 import textwrap
 import zipfile
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from acme_ship import build_acme_ship
+from archives import copy_fmus
 from lxml import etree
 
 from dynplat_fmu.cli import main
@@ -43,10 +43,7 @@ OPTIONS = ("--map", MAP, "--heave", "up", "--pitch", "bow-down", "--lever-x", st
 def work(built_fmus, tmp_path_factory):
     """A folder with fmus/, a 5 s fig16.ssp and AcmeShip.fmu."""
     root = tmp_path_factory.mktemp("vessel_froude")
-    fmus = root / "fmus"
-    fmus.mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, fmus)
+    fmus = copy_fmus(built_fmus, root)
     pack_ssp(dataclasses.replace(scenarios()["fig16"], stop_time=STOP), fmus, root / "fig16.ssp")
     build_acme_ship(root, "acme_ship_froude_test", deck_heave=DECK_HEAVE, pitch_deg=PITCH_DEG, omega=OMEGA,
                     deck_x=LEVER_X, deck_z=LEVER_Z)

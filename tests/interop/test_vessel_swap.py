@@ -11,11 +11,11 @@ docs/vendor_vessel.md's formula; the platform must isolate itself from it.
 import contextlib
 import io
 import math
-import shutil
 
 import numpy as np
 import pytest
 from acme_ship import build_acme_ship
+from archives import copy_fmus
 
 from dynplat_fmu.cli import main
 from dynplat_fmu.metrics import load
@@ -35,10 +35,7 @@ MAP = "down=eta_heave,pitch=eta_pitch,down_rate=eta_heave_rate,pitch_rate=eta_pi
 def work(built_fmus, tmp_path_factory):
     """A folder with fmus/ (the product's FMUs), fig16.ssp and AcmeShip.fmu."""
     root = tmp_path_factory.mktemp("vessel_swap")
-    fmus = root / "fmus"
-    fmus.mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, fmus)
+    fmus = copy_fmus(built_fmus, root)
     pack_ssp(scenarios()["fig16"], fmus, root / "fig16.ssp")
     build_acme_ship(root, "acme_ship_swap_test", deck_heave=BASE_HEAVE, pitch_deg=PITCH_DEG, omega=OMEGA,
                     deck_x=LEVER_X, deck_z=LEVER_Z)
