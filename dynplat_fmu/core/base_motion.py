@@ -624,6 +624,13 @@ _PLATFORM = PlatformParameters()
 _NOMINAL = lengths(0.0, 0.0, 0.0, 0.0, _PLATFORM.R, _PLATFORM.a, _PLATFORM.h)
 
 
+def holding_travel(dy: float, dphi: float) -> float:
+    """The actuator travel, m, that holds a Platform of the default geometry still while its base
+    moves by `dy` m in heave and `dphi` rad in pitch (exact kinematics; compare with its stroke)."""
+    p = _PLATFORM
+    return max(abs(l - l0) for l, l0 in zip(lengths(0.0, 0.0, dy, dphi, p.R, p.a, p.h), _NOMINAL))
+
+
 class VesselAdapter:
     """A vendor vessel simulator's motion at its CG turned into this product's base motion.
 
@@ -770,7 +777,7 @@ class VesselAdapter:
             return
         dy, dphi = motion.y - self._start[0], motion.phi - self._start[1]
         p = _PLATFORM
-        travel = max(abs(l - l0) for l, l0 in zip(lengths(0.0, 0.0, dy, dphi, p.R, p.a, p.h), _NOMINAL))
+        travel = holding_travel(dy, dphi)
         if travel > p.stroke:
             self._start = (math.nan, math.nan)  # warned: the pre-test in step() is False from now on
             self.pending_warnings.append(

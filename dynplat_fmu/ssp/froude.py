@@ -19,8 +19,7 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 
-from ..core.base_motion import VesselAdapter
-from ..core.kinematics import lengths
+from ..core.base_motion import VesselAdapter, holding_travel
 from ..core.parameters import PlatformParameters
 from ..fmu import host
 from .writer import SspError
@@ -160,9 +159,5 @@ def replay(fmu: Path, name: str, outputs: dict[str, tuple[str, float]], adapter:
 
 def _travels(y: list[float], phi: list[float]) -> list[float]:
     """The actuator travel (m) that holding the platform still needs at each sample of base heave y (m)
-    and pitch phi (rad): exact kinematics with the Platform's default geometry, from the first sample
-    (the reference of the VesselAdapter's stroke check)."""
-    p = PlatformParameters()
-    nominal = lengths(0.0, 0.0, 0.0, 0.0, p.R, p.a, p.h)
-    return [max(abs(l - l0) for l, l0 in zip(lengths(0.0, 0.0, v - y[0], a - phi[0], p.R, p.a, p.h), nominal))
-            for v, a in zip(y, phi)]
+    and pitch phi (rad), from the first sample (the reference of the VesselAdapter's stroke check)."""
+    return [holding_travel(v - y[0], a - phi[0]) for v, a in zip(y, phi)]
