@@ -1,7 +1,7 @@
 """µs per communication step: the Platform's physics core alone, and every FMU through fmpy's
 FMU2Slave (set all Real inputs, doStep, get all Real outputs) and through the product
 master's call path (the same step as one dynplat_guard_step call with prebuilt ctypes
-arguments, fmu/host.py's StepCalls as execution.py uses them).
+arguments, fmu/step_calls.py's StepCalls as the master uses them).
 
 Usage: python benchmarks/fmu_step.py [--steps N]   (builds the FMUs into a temp folder)
 """
@@ -18,6 +18,7 @@ from fmpy import extract, read_model_description
 
 from dynplat_fmu.fmi.registry import FMU_CLASSES
 from dynplat_fmu.fmu import host
+from dynplat_fmu.fmu.step_calls import StepCalls
 from dynplat_fmu.fmu.package import build_all
 from dynplat_fmu.core.parameters import PlatformParameters
 from dynplat_fmu.core.platform import PlatformModel
@@ -79,7 +80,7 @@ def fmu(path: Path, steps: int, integers: dict | None = None):
 
     # The master's path: PyDLL view (GIL kept), prebuilt arguments, one fused call per step.
     c_time = ctypes.c_double()
-    calls = host.StepCalls(slave, in_vrs, out_vrs, c_time, ctypes.c_double(H))
+    calls = StepCalls(slave, in_vrs, out_vrs, c_time, ctypes.c_double(H))
     fused, arguments, pack, in_values = calls.fused_step, calls.fused_args, calls.in_pack, calls.in_values
     n_in, out_view = calls.n_in, calls.out_view
 

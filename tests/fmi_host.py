@@ -11,7 +11,7 @@ def instance_of(probe, recorder: LogRecorder, name="probe", logging_on=True) -> 
     """The product's one instance class (fmu/instance.py) on the extracted FMU `probe`
     (directory, model description, ...), with its own componentEnvironment in `recorder`."""
     directory, md = probe[:2]
-    return Instance(directory, md, name, recorder, logging_on=logging_on)
+    return Instance.opened(directory, md, name, recorder, logging_on=logging_on)
 
 
 def vr(host, *names):

@@ -48,7 +48,7 @@ class Fmu:
         self._instances: list[Instance] = []
 
     def instance(self, name: str, guid: str | None = None) -> Instance:
-        inst = Instance(self.directory, self.md, name, RECORDER, guid=guid, end_sampled=self.sampling_end)
+        inst = Instance.opened(self.directory, self.md, name, RECORDER, guid=guid, end_sampled=self.sampling_end)
         self._instances.append(inst)
         return inst
 

@@ -20,8 +20,8 @@ failed to terminate or reset is freed, and one whose logging set-up (componentEn
 loggingOn) differs is instantiated anew: the FMU keeps those of its first fmi2Instantiate. The
 kept instances are freed when the process exits.
 
-Stepping: `StepCalls` holds one instance's per-step calls prebuilt, for a loop that calls the
-C functions itself. instance.py's `Instance` is the one instance class over this module.
+Stepping: step_calls.py prebuilds an instance's per-step calls for a loop that calls the C
+functions itself. instance.py's `Instance` is the one instance class over this module.
 """
 from __future__ import annotations
 
@@ -29,14 +29,13 @@ import atexit
 import ctypes
 import itertools
 import os
-import struct
 from contextlib import contextmanager
 from pathlib import Path
 
 from fmpy import calloc, free
 from fmpy.fmi1 import printLogMessage
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2True)
+                       fmi2CallbackLoggerTYPE)
 from fmpy.logging import addLoggerProxy
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)   # fmi2Status
@@ -307,94 +306,3 @@ def _keep(slave: FMU2Slave) -> None:
     kept = _kept.setdefault((slave.unzipDirectory, slave.guid, slave.instanceName), [])
     if all(k is not slave for k in kept):
         kept.append(slave)
-
-
-def fast_function(slave: FMU2Slave, name: str):
-    """The FMU's C function `name` (returning fmi2Status) through a PyDLL view of its library:
-    the calling thread keeps the GIL (a pythonfmu FMU would take it straight back to run its
-    Python, about 0.3 µs a call) and, without argtypes, prebuilt ctypes arguments pass unconverted.
-
-    Parameters
-    ----------
-    slave : FMU2Slave
-        The instance whose library it is.
-    name : str
-        The function, e.g. "fmi2DoStep".
-    """
-    function = getattr(ctypes.PyDLL(None, handle=slave.dll._handle), name)
-    function.restype = ctypes.c_int
-    return function
-
-
-class _GuardStepArguments(ctypes.Structure):
-    """dynplat_guard_step's arguments, as guard/step.c's GuardStepArguments (t and h by address)."""
-    _fields_ = [("c", ctypes.c_void_p), ("in_vr", ctypes.c_void_p), ("n_in", ctypes.c_size_t),
-                ("values_in", ctypes.c_void_p), ("t", ctypes.c_void_p), ("h", ctypes.c_void_p),
-                ("no_set_prior", ctypes.c_int), ("out_vr", ctypes.c_void_p), ("n_out", ctypes.c_size_t),
-                ("values_out", ctypes.c_void_p), ("failed", ctypes.c_void_p)]
-
-
-class StepCalls:
-    """One instance's per-step calls with every argument prebuilt.
-
-    Parameters
-    ----------
-    slave : FMU2Slave
-        An instantiated FMU.
-    in_vrs, out_vrs : sequence of int
-        Value references of the Real inputs set and the Real outputs read each step.
-    c_time, c_step : ctypes.c_double
-        The step's time and size (s), which the caller sets before each `fused_step`.
-
-    Attributes
-    ----------
-    set_real, get_real, do_step
-        fmi2SetReal(component, in_vr, c_n_in, in_values), fmi2GetReal(component, out_vr,
-        c_n_out, out_values), fmi2DoStep(component, t, h, fmi2True) (argtypes for the doubles).
-    fused_step
-        This product's FMUs (their guard library, guard/step.c) take the three calls of a
-        step as one, `fused_step(*fused_args)`, saving two ctypes calls per step; None for other
-        FMUs. fused_args is one pointer to a prebuilt struct of the eleven arguments
-        (dynplat_guard_step_packed), or the eleven themselves for an FMU built before it. On a
-        status > warning, `failed_call.value` is 0, 1, 2 for set, doStep, get.
-    in_pack, out_view
-        `in_pack(in_values, 0, *inputs)` fills the input buffer and `out_view.tolist()` reads
-        the output buffer, one C loop each (several times faster than element by element
-        through the ctypes arrays); out_view is None without outputs.
-    """
-
-    __slots__ = ("n_in", "n_out", "in_vr", "in_values", "in_pack", "out_vr", "out_values", "out_view", "component",
-                 "c_n_in", "c_n_out", "set_real", "get_real", "do_step", "fused_step", "failed_call", "fused_args",
-                 "_arguments")
-
-    def __init__(self, slave: FMU2Slave, in_vrs, out_vrs, c_time: ctypes.c_double, c_step: ctypes.c_double):
-        n_in, n_out = len(in_vrs), len(out_vrs)
-        self.n_in, self.n_out = n_in, n_out
-        self.in_vr = (ctypes.c_uint * n_in)(*in_vrs)
-        self.in_values = (ctypes.c_double * n_in)()
-        self.in_pack = struct.Struct(f"{n_in}d").pack_into
-        self.out_vr = (ctypes.c_uint * n_out)(*out_vrs)
-        self.out_values = (ctypes.c_double * n_out)()
-        self.out_view = memoryview(self.out_values).cast("B").cast("d") if n_out else None
-        self.component = ctypes.c_void_p(slave.component)
-        self.c_n_in, self.c_n_out = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
-        self.set_real, self.get_real = fast_function(slave, "fmi2SetReal"), fast_function(slave, "fmi2GetReal")
-        self.do_step = fast_function(slave, "fmi2DoStep")
-        self.do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-        self.failed_call = ctypes.c_int()
-        arguments = (self.component, self.in_vr, self.c_n_in, self.in_values, c_time, c_step,
-                     ctypes.c_int(fmi2True), self.out_vr, self.c_n_out, self.out_values,
-                     ctypes.byref(self.failed_call))
-        self._arguments = arguments   # the packed struct below points into these: they live as long as it
-        try:  # one prebuilt struct: ctypes converts one pointer per call instead of eleven arguments
-            self.fused_step = fast_function(slave, "dynplat_guard_step_packed")
-            address = ctypes.addressof
-            packed = _GuardStepArguments(slave.component, address(self.in_vr), n_in, address(self.in_values),
-                                         address(c_time), address(c_step), fmi2True, address(self.out_vr), n_out,
-                                         address(self.out_values), address(self.failed_call))
-            self.fused_args = (ctypes.byref(packed),)
-        except AttributeError:  # an FMU built before the packed call: the eleven arguments
-            try:
-                self.fused_step, self.fused_args = fast_function(slave, "dynplat_guard_step"), arguments
-            except AttributeError:
-                self.fused_step, self.fused_args = None, arguments

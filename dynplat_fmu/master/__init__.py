@@ -1,7 +1,8 @@
 """The co-simulation master on fmpy's FMI layer: `run()` runs an SSP archive or folder (the
 master's part of the one public `dynplat_fmu.simulate`, api.py).
 
-execution.py  instances, initialisation, the signal store, FMI calls
+execution.py  the run's instances, initialisation, the signal store, the step loop
+wiring.py     an instance's slots in the signal store and its prebuilt step
 algorithm.py  Gauss-Seidel (default) and Jacobi steps, the stepping order
 observers.py  recording in memory, progress display, real-time pacing
 result.py     the Result and its file (CSV or Parquet), replaced only by a complete run

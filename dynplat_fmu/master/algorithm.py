@@ -79,13 +79,22 @@ class GaussSeidel:
         self._planned_for, self._steps = None, []
 
     def step(self, execution, t: float, h: float):
+        """Take the communication step [t, t + h) of every instance.
+
+        Parameters
+        ----------
+        execution : execution.Execution
+            The run's execution.
+        t, h : float
+            The step's start and size, s.
+        """
         execution.advance_all(self._plan(execution), list(execution.values), t, h)
 
     def _plan(self, execution) -> list:
-        """(instance, end_sampled) in stepping order, looked up once per execution."""
+        """(wiring, end_sampled) in stepping order, looked up once per execution."""
         if self._planned_for is not execution:
             self._planned_for = execution
-            self._steps = [(execution.instances[name], execution.instances[name].end_sampled) for name in self.order]
+            self._steps = [(execution.wiring[name], execution.instances[name].end_sampled) for name in self.order]
         return self._steps
 
 
@@ -104,10 +113,19 @@ class Jacobi:
         self._planned_for, self._steps = None, []
 
     def step(self, execution, t: float, h: float):
+        """Take the communication step [t, t + h) of every instance, all from the values at t.
+
+        Parameters
+        ----------
+        execution : execution.Execution
+            The run's execution.
+        t, h : float
+            The step's start and size, s.
+        """
         # The FMUs are independent within a step, so setting, stepping and reading one after
         # the other, all from a copy of the values at t, is the same as all sets, all steps,
         # then all reads.
         if self._planned_for is not execution:
             self._planned_for = execution
-            self._steps = [(execution.instances[name], False) for name in self.order]
+            self._steps = [(execution.wiring[name], False) for name in self.order]
         execution.advance_all(self._steps, list(execution.values), t, h)

@@ -1,4 +1,3 @@
-# Over 400 lines: instances, initialisation and the signal store share one per-step data layout that the fast path and the algorithms index.
 """The execution: FMU instances of a system, their initialisation and the time loop.
 
 Borrowed from libcosim: an *execution* owns the instances and the clock, an *algorithm*
@@ -7,9 +6,10 @@ every step, *manipulators* (manipulators.py) change variables at given times.
 
 Signals flow through one flat list, `values`: every instance writes its connected and
 recorded Real outputs into a contiguous slice of it after each doStep, and builds its
-inputs from it (with the connection's unit conversion and linear transformation). The FMI
-calls go straight to the FMU's C functions with preallocated ctypes arrays (fmu/host.py's
-StepCalls).
+inputs from it (with the connection's unit conversion and linear transformation), as its
+Wiring (wiring.py) says. The instances are fmu/instance.py's; the FMI calls of a step go
+straight to the FMU's C functions with preallocated ctypes arrays (fmu/step_calls.py),
+one path for every FMU.
 
 Units (SSP 1.0): a parameter value is converted from its SSV unit to the FMU variable's unit,
 and a connection from the start connector's unit to the end connector's before its linear
@@ -26,70 +26,23 @@ An FMU is extracted once per process (by content) and its folder reused by later
 from __future__ import annotations
 
 import ctypes
-import functools
 import operator
 import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2True
+from fmpy.fmi2 import fmi2True
 
 from ..fmu import host, unzip
 from ..fmu import input_sampling as sampling
-from ..ssp.model import BOOLEAN, INTEGER, REAL, STRING, System, Unit
+from ..fmu.instance import Instance
+from ..fmu.step_calls import prebuilt_get
+from ..ssp.model import REAL, STRING, System, Unit
 from ..ssp.vocabulary import SspError
 from .extraction import extracted, input_sampling
 from .messages import Messages, SimulationError
 from .values import UserInputError, checked_value, compose, convert, fmu_units
-
-
-@dataclass
-class Instance:
-    """One FMU instance in the run.
-
-    Parameters
-    ----------
-    name : str
-        The component's name.
-    fmu : FMU2Slave
-        Its fmpy instance.
-    """
-    name: str
-    fmu: FMU2Slave
-    variables: dict                     # name -> fmpy ModelVariable
-    inputs: list = field(default_factory=list)      # (vr, slot, factor, offset), Real inputs only
-    outputs: list = field(default_factory=list)     # names of the Real outputs this run reads
-    slot: int = 0                                    # first slot of its outputs in `values`
-    feedthrough: set = field(default_factory=set)    # inputs some output depends on at the same instant
-    end_sampled: bool = False                        # inputs are the sample at t + h (algorithm.py)
-    units: dict = field(default_factory=dict)        # the FMU's unit definitions (fmu_units)
-
-    def unit(self, name: str):
-        """The unit of variable `name`: its Unit, its unit's name when the FMU does not define it,
-        or None when it declares none."""
-        v = self.variables[name]
-        declared = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        return self.units.get(declared, declared) if declared else None
-
-    def prepare(self, c_time, c_step):
-        """The per-step call arguments; c_time and c_step are the execution's doubles that
-        advance() sets before each fused step."""
-        self.in_map = [(slot, factor, offset) for _, slot, factor, offset in self.inputs]
-        # With every transformation the identity (the usual case) the inputs are one gather.
-        self.in_identity = all(factor == 1.0 and offset == 0.0 for _, factor, offset in self.in_map)
-        slots = [slot for slot, _, _ in self.in_map]
-        self.in_gather = operator.itemgetter(*slots) if len(slots) > 1 else (lambda values: (values[slots[0]],))
-        calls = self.calls = host.StepCalls(self.fmu, [vr for vr, _, _, _ in self.inputs],
-                                            [self.variables[n].valueReference for n in self.outputs], c_time, c_step)
-        # Bound once: advance() runs them every step.
-        self.in_fill = functools.partial(calls.in_pack, calls.in_values, 0)
-        self.out_slice = slice(self.slot, self.slot + calls.n_out)
-        self.out_read = calls.out_view.tolist if calls.n_out else None
-        # What advance_all() needs of a fused step with identity inputs, in one tuple; None otherwise.
-        self.fused = ((calls.fused_step, calls.fused_args, self.in_fill if calls.n_in else None, self.in_gather,
-                       self.out_read, self.out_slice, calls.failed_call)
-                      if calls.fused_step is not None and self.in_identity else None)
+from .wiring import Wiring
 
 
 class Execution:
@@ -118,8 +71,10 @@ class Execution:
         self.fmi_logging = fmi_logging
         self.time = self.system.start_time
         self.step_index = 0
-        self._c_time, self._c_step = ctypes.c_double(), ctypes.c_double()  # advance()'s arguments
+        self._c_time, self._c_step = ctypes.c_double(), ctypes.c_double()  # advance_all()'s t and h
         self.instances: dict[str, Instance] = {}
+        self.wiring: dict[str, Wiring] = {}
+        self._fmu_units: dict[str, dict] = {}   # instance -> its FMU's unit definitions (fmu_units)
         try:
             for component in self.system.components:
                 self._load(component, loaded.fmu_path(component))
@@ -158,16 +113,17 @@ class Execution:
         if md.coSimulation is None:
             raise UserInputError(f"{what} is not a co-simulation FMU")
         try:
-            fmu = host.load(directory, md, component.name)
+            inst = Instance(directory, md, component.name, end_sampled=input_sampling(path) == sampling.END)
         except Exception as e:  # noqa: BLE001 - fmpy raises a bare Exception for a missing or bad library
             raise UserInputError(f"{what}: {' '.join(str(e).split())}") from None
-        inputs = {v.name for v in md.modelVariables if v.causality == "input"}
-        # An output without declared dependencies depends on every input.
-        feedthrough = set().union(*[inputs if u.dependencies is None else {d.name for d in u.dependencies}
-                                    for u in md.outputs])
-        self.instances[component.name] = Instance(component.name, fmu, {v.name: v for v in md.modelVariables},
-                                                  feedthrough=feedthrough, end_sampled=input_sampling(path) == sampling.END,
-                                                  units=fmu_units(md))
+        self.instances[component.name], self.wiring[component.name] = inst, Wiring(inst)
+        self._fmu_units[component.name] = fmu_units(md)
+
+    def _fmu_unit(self, inst: Instance, name: str):
+        """The unit of inst's variable `name`: its Unit, its unit's name when the FMU does not
+        define it, or None when it declares none."""
+        declared = inst.declared_unit(name)
+        return self._fmu_units[inst.name].get(declared, declared) if declared else None
 
     def _check_connector_units(self, component):
         """Every connector unit is defined and the same quantity as its FMU variable's."""
@@ -175,7 +131,7 @@ class Execution:
         for k in component.connectors:
             if k.unit is not None and k.name in inst.variables:
                 where = f"connector {component.name}.{k.name}"
-                fmu_unit = inst.unit(k.name)
+                fmu_unit = self._fmu_unit(inst, k.name)
                 convert(self._ssp_unit(k.unit, fmu_unit, where), fmu_unit, f"{where} against its FMU variable")
 
     def _ssp_unit(self, name: str | None, fmu_unit, where: str):
@@ -195,7 +151,7 @@ class Execution:
         inst, _ = self.variable(qualified)
         if p.unit is None or p.type != REAL or isinstance(p.value, (bool, str)):
             return p.value
-        fmu_unit = inst.unit(p.name)
+        fmu_unit = self._fmu_unit(inst, p.name)
         factor, offset = convert(self._ssp_unit(p.unit, fmu_unit, f"parameter {qualified}"), fmu_unit,
                                   f"parameter {qualified}")
         return p.value if (factor, offset) == (1.0, 0.0) else factor * p.value + offset
@@ -210,7 +166,7 @@ class Execution:
             return transformation
         ends = []
         for element, name in ((c.start_element, c.start_connector), (c.end_element, c.end_connector)):
-            fmu_unit = self.instances[element].unit(name)
+            fmu_unit = self._fmu_unit(self.instances[element], name)
             connector = next((k for k in self.system.component(element).connectors if k.name == name), None)
             ends.append((fmu_unit, self._ssp_unit(connector.unit if connector else None, fmu_unit,
                                                   f"{where}: connector {element}.{name}")))
@@ -222,6 +178,13 @@ class Execution:
         return compose(out, convert(end, end_fmu, f"{where}: end connector against its FMU variable"))
 
     def variable(self, qualified: str):
+        """The instance and fmpy ModelVariable of "Instance.variable" (UserInputError if unknown).
+
+        Parameters
+        ----------
+        qualified : str
+            "Instance.variable".
+        """
         instance, _, name = qualified.partition(".")
         if instance not in self.instances:
             raise UserInputError(f"unknown instance {instance!r} in {qualified!r}; "
@@ -258,24 +221,24 @@ class Execution:
         pulled = sources | {name for name in record if self.variable(name)[1].causality == "output"
                             and self.variable(name)[1].type == REAL}
         slot = 0
-        for inst in self.instances.values():
-            inst.outputs = [n for n, v in inst.variables.items() if f"{inst.name}.{n}" in pulled]
-            inst.slot = slot
-            slot += len(inst.outputs)
+        for name, wiring in self.wiring.items():
+            wiring.outputs = [n for n in wiring.instance.variables if f"{name}.{n}" in pulled]
+            wiring.slot = slot
+            slot += len(wiring.outputs)
         self.values = [0.0] * slot
-        self.slots = {f"{inst.name}.{n}": inst.slot + i for inst in self.instances.values()
-                      for i, n in enumerate(inst.outputs)}
+        self.slots = {f"{name}.{n}": wiring.slot + i for name, wiring in self.wiring.items()
+                      for i, n in enumerate(wiring.outputs)}
         for (element, connector), c in connected.items():
-            inst = self.instances[element]
-            v = inst.variables[connector]
+            v = self.instances[element].variables[connector]
             source = self.instances[c.start_element].variables[c.start_connector]
             if v.type != REAL or source.type != REAL:
                 raise UserInputError(f"connection {c.start_element}.{c.start_connector} -> {element}.{connector}: "
                                      "only Real connections are supported")
             factor, offset = self._connection_map(c)
-            inst.inputs.append((v.valueReference, self.slots[f"{c.start_element}.{c.start_connector}"], factor, offset))
-        for inst in self.instances.values():
-            inst.inputs.sort()  # by value reference: consecutive inputs reach the FMU as one run
+            self.wiring[element].inputs.append((v.valueReference, self.slots[f"{c.start_element}.{c.start_connector}"],
+                                                factor, offset))
+        for wiring in self.wiring.values():
+            wiring.inputs.sort()  # by value reference: consecutive inputs reach the FMU as one run
         self.recorded = list(dict.fromkeys(record))
         self._row_plan = self._plan_rows()
         none = len(self.values)  # the index of the None that row() appends to the store
@@ -296,11 +259,32 @@ class Execution:
 
     # -- run --------------------------------------------------------------------------------
     def check(self, inst: Instance, status: int, what: str, variable: str | None = None):
+        """SimulationError for a status above warning.
+
+        Parameters
+        ----------
+        inst : Instance
+            The instance called.
+        status : int
+            The fmi2Status it returned.
+        what : str
+            The call, for the message.
+        variable : str, optional
+            The variable it concerned.
+        """
         if status > 1:
             raise SimulationError(inst.name, self.time, f"{what} returned {host.STATUS[status]}",
                                   self.messages.take(inst.name), variable)
 
     def initialize(self, order: list[str]):
+        """Instantiate, set up, set the start values and initialise every instance, the inputs
+        from the outputs known so far in stepping order.
+
+        Parameters
+        ----------
+        order : list of str
+            The instances in stepping order (algorithm.stepping_order).
+        """
         try:
             self._initialize(order)
         except SimulationError as e:
@@ -311,15 +295,16 @@ class Execution:
         t0, stop = self.system.start_time, self.system.stop_time
         for inst in self.instances.values():
             try:
-                host.instantiate(inst.fmu, self.messages.callbacks, self.fmi_logging)
+                inst.instantiate(self.messages, self.fmi_logging)
             except host.InstantiationError:
                 raise SimulationError(inst.name, t0, "fmi2Instantiate failed", self.messages.take(inst.name)) from None
             if self.fmi_logging:  # no categories: all of them (FMI 2.0, fmi2SetDebugLogging)
                 self.check(inst, inst.fmu.dll.fmi2SetDebugLogging(inst.fmu.component, fmi2True, 0, None),
                            "fmi2SetDebugLogging")
-            inst.prepare(self._c_time, self._c_step)
+            self.wiring[inst.name].prepare(self._c_time, self._c_step)
             inst.fmu.fmi2SetupExperiment(inst.fmu.component, 0, 0.0, t0, fmi2True, stop)
-        self._row_arguments = [self._reader(inst, type_, vrs) for inst, type_, vrs, _ in self._row_plan]
+        self._row_arguments = [None if type_ == STRING else prebuilt_get(inst.fmu, type_, vrs)
+                               for inst, type_, vrs, _ in self._row_plan]
         for qualified, value in self.start_values.items():
             self.set_value(qualified, self.files.get(qualified, value))
         for inst in self.instances.values():
@@ -327,110 +312,61 @@ class Execution:
             self.check(inst, status, "fmi2EnterInitializationMode")
         # Inputs start from the connected outputs as far as they are known, in stepping order.
         for name in order:
-            inst = self.instances[name]
-            self.push_inputs(inst, self.values)
+            inst, wiring = self.instances[name], self.wiring[name]
+            calls = wiring.calls
+            if wiring.fill is not None:
+                wiring.fill(*wiring.gather(self.values))
+                self.check(inst, calls.set_real(calls.component, calls.in_vr, calls.c_n_in, calls.in_values),
+                           "fmi2SetReal")
             self.check(inst, inst.fmu.dll.fmi2ExitInitializationMode(inst.fmu.component), "fmi2ExitInitializationMode")
-            self.pull_outputs(inst)
+            if wiring.read is not None:
+                self.check(inst, calls.get_real(calls.component, calls.out_vr, calls.c_n_out, calls.out_values),
+                           "fmi2GetReal")
+                self.values[wiring.out_slice] = wiring.read()
         self.time, self.step_index = t0, 0
 
-    @staticmethod
-    def _reader(inst: Instance, type_: str, vrs: list):
-        """(getter, its FMI name, prebuilt arguments) for a row's Real, Integer or Boolean values."""
-        if type_ == STRING:
-            return None
-        name = {REAL: "fmi2GetReal", INTEGER: "fmi2GetInteger", BOOLEAN: "fmi2GetBoolean"}[type_]
-        buffer = (ctypes.c_double if type_ == REAL else ctypes.c_int) * len(vrs)
-        return (host.fast_function(inst.fmu, name), name, inst.calls.component, (ctypes.c_uint * len(vrs))(*vrs),
-                ctypes.c_size_t(len(vrs)), buffer())
-
-    def advance(self, inst: Instance, values: list, t: float, h: float):
-        """Inputs from `values` (the signal store, or a copy of it), doStep(t, h), outputs
-        into the signal store: push_inputs, do_step and pull_outputs in one FMU call when
-        the FMU offers it."""
-        calls = inst.calls
-        if calls.fused_step is None:
-            self.push_inputs(inst, values)
-            self.do_step(inst, t, h)
-            self.pull_outputs(inst)
-            return
-        if calls.n_in:
-            if inst.in_identity:
-                inst.in_fill(*inst.in_gather(values))
-            else:
-                self._fill_inputs(inst, values)
-        self._c_time.value = t
-        if h != self._c_step.value:
-            self._c_step.value = h
-        status = calls.fused_step(*calls.fused_args)
-        if status > 1:
-            what = ("fmi2SetReal", f"fmi2DoStep({t:.6g}, {h:.6g})", "fmi2GetReal")[calls.failed_call.value]
-            self.check(inst, status, what)
-        if inst.out_read is not None:
-            self.values[inst.out_slice] = inst.out_read()
-
     def advance_all(self, plan: list, at_t: list, t: float, h: float):
-        """advance() of each (instance, end_sampled) of plan in turn, the "end" ones from the
-        signal store as the earlier ones left it, the others from at_t; in one loop, with t and h
-        set once (the usual fused, identity-input step written out: the master's step costs
-        several Python calls per instance otherwise)."""
+        """Step each (wiring, end_sampled) of plan in turn over [t, t + h): its inputs from the
+        signal store as the earlier ones left it if end_sampled, else from at_t; its outputs
+        into the signal store. One loop for every FMU, with t and h set once.
+
+        Parameters
+        ----------
+        plan : list
+            (Wiring, bool) in stepping order.
+        at_t : list
+            The signal store as it was at t.
+        t, h : float
+            The step's start and size, s.
+        """
         self._c_time.value = t
         if h != self._c_step.value:
             self._c_step.value = h
         values = self.values
-        for inst, end_sampled in plan:
-            fused = inst.fused
-            if fused is None:
-                self.advance(inst, values if end_sampled else at_t, t, h)
-                continue
-            step, arguments, fill, gather, read, out_slice, failed_call = fused
+        for wiring, end_sampled in plan:
+            step, arguments, fill, gather, read, out_slice, failed_call = wiring.step
             if fill is not None:
                 fill(*gather(values if end_sampled else at_t))
             status = step(*arguments)
             if status > 1:
                 what = ("fmi2SetReal", f"fmi2DoStep({t:.6g}, {h:.6g})", "fmi2GetReal")[failed_call.value]
-                self.check(inst, status, what)
+                self.check(wiring.instance, status, what)
             if read is not None:
                 values[out_slice] = read()
 
-    def _fill_inputs(self, inst: Instance, values: list):
-        calls = inst.calls
-        if inst.in_identity:
-            calls.in_pack(calls.in_values, 0, *inst.in_gather(values))
-        else:
-            buffer = calls.in_values
-            for j, (slot, factor, offset) in enumerate(inst.in_map):
-                buffer[j] = values[slot] * factor + offset
-
-    def push_inputs(self, inst: Instance, values: list):
-        """Set the instance's inputs from `values` (the signal store, or a copy of it)."""
-        calls = inst.calls
-        if calls.n_in:
-            self._fill_inputs(inst, values)
-            status = calls.set_real(calls.component, calls.in_vr, calls.c_n_in, calls.in_values)
-            if status > 1:
-                self.check(inst, status, "fmi2SetReal")
-
-    def pull_outputs(self, inst: Instance):
-        calls = inst.calls
-        if calls.n_out:
-            status = calls.get_real(calls.component, calls.out_vr, calls.c_n_out, calls.out_values)
-            if status > 1:
-                self.check(inst, status, "fmi2GetReal")
-            self.values[inst.slot:inst.slot + calls.n_out] = calls.out_view.tolist()
-
-    def do_step(self, inst: Instance, t: float, h: float):
-        calls = inst.calls
-        status = calls.do_step(calls.component, t, h, fmi2True)
-        if status > 1:
-            self.check(inst, status, f"fmi2DoStep({t:.6g}, {h:.6g})")
-
     def set_value(self, qualified: str, value):
-        """Set a parameter or input now (start values, manipulators)."""
+        """Set a parameter or input now (start values, manipulators).
+
+        Parameters
+        ----------
+        qualified : str
+            "Instance.variable".
+        value : float, int, bool or str
+            Its value, of the variable's type.
+        """
         inst, v = self.variable(qualified)
-        setter = {REAL: inst.fmu.setReal, INTEGER: inst.fmu.setInteger, BOOLEAN: inst.fmu.setBoolean,
-                  STRING: inst.fmu.setString}[v.type]
         try:
-            setter([v.valueReference], [value])
+            inst.set(v.name, value)
         except Exception:
             raise SimulationError(inst.name, self.time, f"setting {value!r} refused", self.messages.take(inst.name),
                                   v.name) from None
@@ -457,5 +393,5 @@ class Execution:
         """Terminate and free every instance and unload its library (also those never
         instantiated); safe to call twice."""
         for inst in self.instances.values():
-            host.close(inst.fmu)
+            inst.close()
         host.restore_console_logger()  # this master's logger goes away with it

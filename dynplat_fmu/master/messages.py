@@ -51,7 +51,13 @@ class Messages:
         self.last: dict[str, str] = {}
         self.lowest_shown = lowest_shown
         self.callback = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks = host.callback_functions(self.callback)
+        self._callbacks = host.callback_functions(self.callback)
+
+    def callbacks(self):
+        """(None, the callbacks): every instance of the run shares them and its componentEnvironment,
+        so that a sweep's kept instances match the next run's (fmu/host.py's "Reuse"); the messages
+        are told apart by instance name."""
+        return None, self._callbacks
 
     def _log(self, env, instance, status, category, message):
         name, text = instance.decode(), message.decode(errors="replace")
@@ -64,6 +70,17 @@ class Messages:
             self.echo_message(name, status, text)
 
     def echo_message(self, name, status, text):
+        """Print one message, until the reader of standard output has gone.
+
+        Parameters
+        ----------
+        name : str
+            The instance.
+        status : int
+            Its fmi2Status.
+        text : str
+            The message.
+        """
         try:
             print(f"[{host.STATUS[status] if status < len(host.STATUS) else status}] {name}: {text}")
         except BrokenPipeError:
@@ -72,4 +89,11 @@ class Messages:
             self.lowest_shown = len(host.STATUS)
 
     def take(self, name: str) -> str:
+        """The last error the instance logged ("" if none), forgotten once taken.
+
+        Parameters
+        ----------
+        name : str
+            The instance.
+        """
         return self.last.pop(name, "")

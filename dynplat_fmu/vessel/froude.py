@@ -22,6 +22,7 @@ from fmpy import read_model_description
 from ..core.vessel_adapter import VesselAdapter, holding_travel
 from ..core.parameters import PlatformParameters
 from ..fmu import host, unzip
+from ..fmu.instance import Instance
 from ..ssp.vocabulary import SspError
 
 # Rig-time spacing of the replayed samples: the cubic spline's error at spacing T is about
@@ -73,14 +74,14 @@ def record(fmu: Path, name: str, outputs: dict[str, tuple[str, float]], adapter:
     vrs = {v.name: v.valueReference for v in md.modelVariables}
     refs = [vrs[outputs[k][0]] for k in ("down", "pitch")]
     factors = [outputs[k][1] for k in ("down", "pitch")]
-    recorder = host.LogRecorder()
-    env, callbacks = recorder.callbacks()
     time, y, phi = [], [], []
     t = start
     with tempfile.TemporaryDirectory(prefix="dynplat_froude_") as folder:
-        slave = None
+        inst = None
         try:
-            slave = host.open_instance(unzip.extract(fmu, folder), md, name, callbacks)
+            inst = Instance(unzip.extract(fmu, folder), md, name)
+            inst.instantiate(host.LogRecorder())
+            slave = inst.fmu
             slave.setupExperiment(startTime=start)
             slave.enterInitializationMode()
             slave.exitInitializationMode()
@@ -108,12 +109,12 @@ def record(fmu: Path, name: str, outputs: dict[str, tuple[str, float]], adapter:
         except _NotFinite as e:
             raise SspError(f"{fmu.name}: {e}") from None
         except Exception as e:  # fmpy raises its FMICallException, or a bare Exception, for a refused call
-            logged = "; ".join(recorder.messages(env))
+            logged = "; ".join(inst.logged()) if inst is not None else ""
             raise SspError(f"{fmu.name} failed at t = {t:.6g} s (full scale) while recording its motion: {e}"
                            + (f" (it logged: {logged})" if logged else "")) from None
         finally:
-            if slave is not None:
-                host.close(slave)
+            if inst is not None:
+                inst.close()
             host.restore_console_logger()
     return time, y, phi
 

@@ -359,31 +359,36 @@ def test_five_instances_are_independent(host):
         assert h.status("doStep", 0.0, 0.1) == OK
     for i, h in enumerate(hosts):
         assert h.get(VR_U, VR_Y) == [float(i), 2.0 * i]
-        names = {name for env, name, *_ in h.recorder.records if env == h.env}
+        names = {name for env, name, *_ in h.log.records if env == h.env}
         assert names == {f"probe{i}"}
         assert any(s == ERROR for s, _, _ in h.messages) == (i == 2)
 
 
-def test_packed_step_makes_the_three_calls_and_names_the_failed_one(host):
-    """The master's one-pointer step (dynplat_guard_step_packed through host.StepCalls): set u,
-    doStep(t, h) with the t and h the caller's doubles hold at the call, get y; a refused set,
-    a refused step and a fresh value each report which of the three calls failed."""
-    from dynplat_fmu.fmu.host import StepCalls
+@pytest.mark.parametrize("path", ["packed", "three calls"])
+def test_the_fused_step_makes_the_three_calls_and_names_the_failed_one(host, path):
+    """The master's one step call (step_calls.StepCalls.fused_step): set u, doStep(t, h) with
+    the t and h the caller's doubles hold at the call, get y; a refused set, a refused step and
+    a fresh value each report which of the three calls failed. "packed" is the guard's one C
+    call with one pointer (dynplat_guard_step_packed), "three calls" StepCalls' own three calls
+    for an FMU without the guard (here made into the guard's fmi2SetReal, fmi2DoStep and
+    fmi2GetReal): the same contract, guard/step.c's."""
+    from dynplat_fmu.fmu.step_calls import StepCalls
 
     h = host()
     h.initialize()
     t, step = ctypes.c_double(), ctypes.c_double(0.1)
     calls = StepCalls(h.fmu, [VR_U], [VR_Y], t, step)
-    assert len(calls.fused_args) == 1   # the packed call, not the eleven arguments
+    assert calls.fused and len(calls.fused_args) == 1   # the packed call, not the eleven arguments
+    fused_step, arguments = ((calls.fused_step, calls.fused_args) if path == "packed" else (calls.three_calls, ()))
     for k, u in enumerate((3.0, -1.5, 7.25)):
         calls.in_values[0], t.value = u, 0.1 * k
-        assert calls.fused_step(*calls.fused_args) == OK and calls.failed_call.value == -1
+        assert fused_step(*arguments) == OK and calls.failed_call.value == -1
         assert calls.out_view.tolist() == [2.0 * u]    # gain 2
     assert [m for _, _, m in h.messages if m.startswith("step at")][-1] == "step at t = 0.2"
     calls.in_values[0] = math.nan
-    assert calls.fused_step(*calls.fused_args) == ERROR and calls.failed_call.value == 0
+    assert fused_step(*arguments) == ERROR and calls.failed_call.value == 0
     calls.in_values[0], t.value = 101.0, 0.3          # the probe gives up above 100
-    assert calls.fused_step(*calls.fused_args) == ERROR and calls.failed_call.value == 1
+    assert fused_step(*arguments) == ERROR and calls.failed_call.value == 1
 
 
 def _guard_units_in_header_order() -> list[str]:
