@@ -112,8 +112,9 @@ class Execution:
             raise UserInputError(f"{what} is not a valid FMU: {' '.join(str(e).split())}") from None
         if md.coSimulation is None:
             raise UserInputError(f"{what} is not a co-simulation FMU")
+        end_sampled = input_sampling(path) == sampling.END
         try:
-            inst = Instance(directory, md, component.name, end_sampled=input_sampling(path) == sampling.END)
+            inst = Instance(directory, md, component.name, end_sampled=end_sampled)
         except Exception as e:  # noqa: BLE001 - fmpy raises a bare Exception for a missing or bad library
             raise UserInputError(f"{what}: {' '.join(str(e).split())}") from None
         self.instances[component.name], self.wiring[component.name] = inst, Wiring(inst)
