@@ -140,7 +140,7 @@ class FastPath:
 
 
 class SharedValues:
-    """A slave's value store (the interface of slave.py's `Values`) whose Real inputs and
+    """A slave's value store (the interface of value_store.py's `Values`) whose Real inputs and
     leading Real outputs are in C arrays shared with the guard, which keeps pointers into them
     (and into `bounds`): they live as long as this store, and the store as long as the slave.
     The list holds every other value and None in the shared places.

@@ -10,8 +10,8 @@ can only return fmi2OK, fmi2Discard or fmi2Fatal). A rejected value leaves the p
 in place, so nothing already computed is lost. Warnings the core raises while it is built or
 redesigned for a new step (a filter cut-off lowered below Nyquist) are logged as fmi2Warning.
 
-Every value is kept in one store (`Values`: read, write, the inputs, set the outputs), one
-copy of each. What only makes it faster is in fast_path.py (`_fast`, None when switched off)
+Every value is kept in one store (value_store.py's `Values`: read, write, the inputs, set the
+outputs), one copy of each. What only makes it faster is in fast_path.py (`_fast`, None when switched off)
 and used at three places, marked "fast path": get_real and set_real of Reals remember their
 references, and fmi2ExitInitializationMode may hand the store to the guard
 (fast_path.SharedValues).
@@ -38,6 +38,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 from .._version import __version__
 from . import fast_path, fmu_state
 from .ports import BOOLEAN, INTEGER, REAL, STRING, Port
+from .value_store import Values
 
 _VARIABLE_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _PYTHON_TYPE = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
@@ -379,40 +380,6 @@ _REFUSALS = (ValueError, ArithmeticError)
 
 def _reason(error: Exception) -> str:
     return str(error) if isinstance(error, ValueError) else f"{type(error).__name__} ({error}) in the model"
-
-
-class Values:
-    """Every variable's value by value reference, in one list: a slave's value store.
-
-    read() gives the list, which the caller may change only to write() it back; inputs()
-    and set_outputs(*outputs) are the step's access. fast_path.SharedValues has the same
-    interface.
-
-    Parameters
-    ----------
-    values : list
-        Every variable's value, by value reference.
-    inputs, outputs : slice
-        Where the inputs and outputs lie in it.
-    """
-
-    __slots__ = ("_list", "_inputs", "_outputs")
-
-    def __init__(self, values: list, inputs: slice, outputs: slice):
-        self._list, self._inputs, self._outputs = values, inputs, outputs
-
-    def read(self) -> list:
-        return self._list
-
-    def write(self, values: list) -> None:
-        if values is not self._list:
-            self._list[:] = values
-
-    def inputs(self) -> list:
-        return self._list[self._inputs]
-
-    def set_outputs(self, *outputs) -> None:
-        self._list[self._outputs] = outputs
 
 
 def changed_step(h: float, designed_for: float) -> bool:
