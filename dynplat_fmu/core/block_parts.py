@@ -91,8 +91,15 @@ class HatParameters:
         check(self, "hat parameter")
 
     def scaled(self, factor: float, names=None) -> "HatParameters":
-        """A copy with the named estimates (default: all but the geometry R, a, h)
-        multiplied by factor, e.g. scaled(1.05) for +5 % errors."""
+        """A copy with the named estimates multiplied by factor, e.g. scaled(1.05) for +5 % errors.
+
+        Parameters
+        ----------
+        factor : float
+            The multiplier, 1.
+        names : sequence of str, optional
+            The fields to scale; default all but the geometry R, a, h.
+        """
         if names is None:
             names = ("R_T", "K_T", "K_B", "K_E", "C_f", "J_A", "M_P", "J_P")
         return dataclasses.replace(self, **{n: factor * getattr(self, n) for n in names})
@@ -129,9 +136,14 @@ class Enable:
         self.on = False
 
     def step(self, t: float) -> bool:
-        """Update for the step at time t (s); True at the step the block switches on.
+        """Update for the step at time t; True at the step the block switches on.
 
         `self.on` then tells whether the block's output is live at this step.
+
+        Parameters
+        ----------
+        t : float
+            The step's time, s.
         """
         was_on = self.on
         self.on = self.enabled and t >= self.t_on - _T_ON_TOLERANCE
@@ -157,9 +169,15 @@ class InputGuard:
         return self.check(values)
 
     def check(self, values: tuple) -> list[float]:
-        """The values (a tuple, one per input), each non-finite one replaced by that input's
-        last finite value, as floats: the call without the argument packing, for the blocks'
-        per-step paths (InputGuard.check is a C method in the compiled build)."""
+        """The values, each non-finite one replaced by that input's last finite value, as floats: the
+        call without the argument packing, for the blocks' per-step paths (InputGuard.check is a C
+        method in the compiled build).
+
+        Parameters
+        ----------
+        values : tuple of float
+            One value per input, in the order of `initial`, in the inputs' units.
+        """
         last = self.last
         # Every input finite (the usual case): one summing pass, no per-value test. A
         # non-finite value makes the sum non-finite (an overflowing sum takes the loop too).

@@ -68,7 +68,19 @@ class ControlSum:
         self._guard = InputGuard([0.0] * 6)
 
     def step(self, t, C_C1=0.0, C_C2=0.0, C_FFW1=0.0, C_FFW2=0.0, C_E1=0.0, C_E2=0.0):
-        """(V1, V2) in V for the step at time t (s); each contribution in V (default 0)."""
+        """(V1, V2) in V for the step at time t: the saturated (and, with a DAC, quantised) sums.
+
+        Parameters
+        ----------
+        t : float
+            The step's time, s.
+        C_C1, C_C2 : float
+            The feedback controller's contributions to actuators 1 and 2, V.
+        C_FFW1, C_FFW2 : float
+            The feedforward's contributions, V.
+        C_E1, C_E2 : float
+            The equilibrium point's contributions, V.
+        """
         C_C1, C_C2, C_FFW1, C_FFW2, C_E1, C_E2 = self._guard.check((C_C1, C_C2, C_FFW1, C_FFW2, C_E1, C_E2))
         self.enable.step(t)
         if not self.enable.on:

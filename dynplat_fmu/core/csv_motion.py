@@ -219,7 +219,13 @@ class CsvMotion:
         return np.array(time), dofs
 
     def evaluate(self, t: float) -> Motion:
-        """Base motion at time t (s); the end values, at rest, outside the record."""
+        """Base motion at time t; the end values, at rest, outside the record.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         if t < self.start:
             return Motion(self._coeffs[0][3], 0.0, 0.0, self._coeffs[0][7], 0.0, 0.0)
         if t > self.end:

@@ -265,11 +265,17 @@ class DriftCompensation:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Redesign L_E for the step h (s); a running filter restarts settled on its last
-        output, so X* does not jump; the integrals keep their values. A cut-off above the new
-        Nyquist frequency is lowered (filters.usable_cutoff). The step range is
-        h >= filters.smallest_step(lowpass_cutoff_hz) (1.6e-7 s at 10 Hz; any h > 0 without
-        L_E), with no upper bound; a shorter step raises ValueError and changes nothing."""
+        """Redesign L_E for the step h; a running filter restarts settled on its last output, so X*
+        does not jump; the integrals keep their values. A cut-off above the new Nyquist frequency
+        is lowered (filters.usable_cutoff). The step range is h >= filters.smallest_step(
+        lowpass_cutoff_hz) (1.6e-7 s at 10 Hz; any h > 0 without L_E), with no upper bound; a
+        shorter step raises ValueError and changes nothing.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         if self.lowpass_order:

@@ -117,11 +117,17 @@ class EquilibriumPoint:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Redesign L for the step h (s); the filter restarts at steady state on its last
-        output (0 before the first step), so C_E does not jump. A cut-off above the new
-        Nyquist frequency is lowered (filters.usable_cutoff). The step range is
-        h >= filters.smallest_step(cutoff_hz) (1.6e-6 s at 1 Hz), with no upper bound; a
-        shorter step raises ValueError and changes nothing."""
+        """Redesign L for the step h; the filter restarts at steady state on its last output (0
+        before the first step), so C_E does not jump. A cut-off above the new Nyquist frequency is
+        lowered (filters.usable_cutoff). The step range is h >= filters.smallest_step(cutoff_hz)
+        (1.6e-6 s at 1 Hz), with no upper bound; a shorter step raises ValueError and changes
+        nothing.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         filters = [butterworth(self.filter_order, self.cutoff_hz, h, what="EquilibriumPoint low-pass L")

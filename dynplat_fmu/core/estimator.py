@@ -284,10 +284,17 @@ class BaseEstimator:
                              f"parameters, {h_min:.3g} s: {why}")
 
     def step(self, y_ddot_m: float, phi_ddot_m: float) -> tuple[float, float, float, float, float]:
-        """Take the accelerations at the next sample → (y_est m, y_dot_est m/s,
-        phi_est rad, phi_dot_est rad/s, omega_est rad/s from the heave channel).
+        """Take the accelerations at the next sample → (y_est m, y_dot_est m/s, phi_est rad,
+        phi_dot_est rad/s, omega_est rad/s from the heave channel).
 
         A non-finite input is replaced by the last finite one, so the outputs stay finite.
+
+        Parameters
+        ----------
+        y_ddot_m : float
+            Measured base heave acceleration, m/s^2.
+        phi_ddot_m : float
+            Measured base pitch acceleration, rad/s^2.
         """
         last_heave, last_pitch = self._last_input
         if not math.isfinite(y_ddot_m):
@@ -303,12 +310,17 @@ class BaseEstimator:
         return y, y_dot, phi, phi_dot, self._heave.omega
 
     def set_sample_time(self, h: float) -> None:
-        """Change the step size (s) between calls, also mid-run: the sample buffers are
-        re-gridded (linear interpolation), the low-passes redesigned and re-run over the
-        recent input, the integrator states and the frequency estimates kept, so the
-        estimates continue without a jump. A cut-off above the new Nyquist frequency is
-        lowered (filters.usable_cutoff). A step below smallest_step raises ValueError and
-        changes nothing."""
+        """Change the step size between calls, also mid-run: the sample buffers are re-gridded
+        (linear interpolation), the low-passes redesigned and re-run over the recent input, the
+        integrator states and the frequency estimates kept, so the estimates continue without a
+        jump. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff). A step
+        below smallest_step raises ValueError and changes nothing.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         if not h > 0.0:
             raise ValueError(f"sample_time must be > 0 s, got {h}")
         if h == self.h:
@@ -348,13 +360,31 @@ class BaseEstimatorBlock:
 
     @property
     def h(self) -> float:
+        """The sample time the estimator is designed for, s."""
         return self.estimator.h
 
     def set_sample_time(self, h: float) -> None:
+        """Redesign the estimator for a new step (BaseEstimator.set_sample_time).
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         self.estimator.set_sample_time(h)
 
     def step(self, t: float, y_ddot_m: float, phi_ddot_m: float) -> tuple[float, float, float, float, float]:
-        """Estimates for the sample at time t (s), in OUTPUTS order."""
+        """Estimates for the sample at time t, in OUTPUTS order (all 0 while the block is off).
+
+        Parameters
+        ----------
+        t : float
+            The sample's time, s.
+        y_ddot_m : float
+            Measured base heave acceleration, m/s^2.
+        phi_ddot_m : float
+            Measured base pitch acceleration, rad/s^2.
+        """
         estimates = self.estimator.step(y_ddot_m, phi_ddot_m)
         self.enable.step(t)
         return estimates if self.enable.on else (0.0, 0.0, 0.0, 0.0, 0.0)

@@ -69,19 +69,38 @@ class SampleHistory:
         self._newest = 0
 
     def push(self, x: float) -> None:
+        """Add the newest sample, dropping the oldest.
+
+        Parameters
+        ----------
+        x : float
+            The sample, in the signal's unit.
+        """
         self._newest = (self._newest + 1) % len(self._samples)
         self._samples[self._newest] = x
 
     def tap(self, delay: float) -> tuple[int, float]:
-        """A delay (s) as (whole samples, fraction) for read(), clamped to the buffer; valid
-        until the sample time changes (resample)."""
+        """A delay as (whole samples, fraction) for read(), clamped to the buffer; valid until the
+        sample time changes (resample).
+
+        Parameters
+        ----------
+        delay : float
+            Time before the newest sample, s.
+        """
         position = min(delay / self.h, len(self._samples) - 2.0)
         whole = int(position)
         return whole, position - whole
 
     def read(self, tap: tuple[int, float]) -> float:
-        """The signal a tap's delay before the newest sample (linear interpolation); zero
-        before the start of the history."""
+        """The signal a tap's delay before the newest sample (linear interpolation); zero before the
+        start of the history.
+
+        Parameters
+        ----------
+        tap : tuple of (int, float)
+            What tap(delay) gave: whole samples back and the fraction of one more.
+        """
         whole, fraction = tap
         samples = self._samples
         i = (self._newest - whole) % len(samples)
@@ -89,11 +108,23 @@ class SampleHistory:
         return newer + fraction * (older - newer)
 
     def delayed(self, delay: float) -> float:
-        """The signal delay seconds before the newest sample (read at tap(delay))."""
+        """The signal `delay` before the newest sample (read at tap(delay)).
+
+        Parameters
+        ----------
+        delay : float
+            Time before the newest sample, s.
+        """
         return self.read(self.tap(delay))
 
     def delayed_many(self, delays: np.ndarray) -> np.ndarray:
-        """delayed() of each delay (s), in one numpy pass (the same operations per element)."""
+        """delayed() of each delay, in one numpy pass (the same operations per element).
+
+        Parameters
+        ----------
+        delays : numpy.ndarray
+            Times before the newest sample, s.
+        """
         samples, size = self._samples, len(self._samples)
         back = np.array(samples)[(self._newest - np.arange(size)) % size]   # back[j]: j samples back
         position = np.minimum(delays / self.h, size - 2.0)
@@ -102,7 +133,15 @@ class SampleHistory:
         return newer + (position - whole) * (older - newer)
 
     def resample(self, sample_time: float, max_delay: float) -> None:
-        """Re-grid the stored history onto a new sample time (for a changed step size)."""
+        """Re-grid the stored history onto a new sample time (for a changed step size).
+
+        Parameters
+        ----------
+        sample_time : float
+            The new sample time, s.
+        max_delay : float
+            The longest delay the history must then hold, s.
+        """
         span = (len(self._samples) - 2) * self.h
         size = int(math.ceil(max_delay / sample_time)) + 2
         delays = np.arange(size) * sample_time
@@ -146,7 +185,18 @@ class CrossingDetector:
         self._t_prev = self._x_prev = self._payload_prev = 0.0
 
     def step(self, t: float, x: float, payload: float = 0.0) -> int:
-        """Feed a sample at time t (s); return +1/−1 for a confirmed rising/falling crossing."""
+        """Feed a sample at time t; return +1/−1 for a confirmed rising/falling crossing, else 0.
+
+        Parameters
+        ----------
+        t : float
+            The sample's time, s.
+        x : float
+            The sample of the watched signal.
+        payload : float
+            A value interpolated to the crossing's instant with it (crossing_payload), e.g. the
+            integral of the signal.
+        """
         x_prev = self._x_prev
         if self._has_previous and (x_prev < 0.0) != (x < 0.0):
             fraction = x_prev / (x_prev - x)
@@ -216,9 +266,15 @@ class FrequencyDetector:
         self._events: list[tuple[float, float, float]] = []
 
     def set_sample_time(self, h: float) -> list[float]:
-        """Redesign the pre-filter for step h (s) and run it over the re-gridded recent input (a
-        mere restart would shift its phase and with it the next zero-crossing times); return
-        that input, oldest first, for the owner's own low-passes."""
+        """Redesign the pre-filter for step h and run it over the re-gridded recent input (a mere
+        restart would shift its phase and with it the next zero-crossing times); return that
+        input, oldest first, for the owner's own low-passes.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         self.h = h
         self._recent.resample(h, self._warmup_span)
         self.prefilter_sos = lowpass_sections(self._cutoff, h, "BaseEstimator detection pre-filter")
@@ -230,7 +286,13 @@ class FrequencyDetector:
         return samples
 
     def refresh(self, omega: float) -> None:
-        """The triggers' envelope decay (and extrema floor) for ω (rad/s)."""
+        """Set the triggers' envelope decay (and extrema floor) for a frequency estimate.
+
+        Parameters
+        ----------
+        omega : float
+            The estimated wave frequency omega, rad/s.
+        """
         # Envelope time constant of two periods: follows a falling amplitude within a
         # couple of cycles but barely sags between the peaks of one cycle.
         decay = math.exp(-self.h * omega / (2.0 * TWO_PI))
@@ -240,8 +302,16 @@ class FrequencyDetector:
             self._extrema.floor = self._floor * omega
 
     def step(self, t: float, acceleration: float) -> int:
-        """Feed the sample at time t (s); return the direction of a confirmed zero crossing of
-        the filtered acceleration (+1 rising, -1 falling, 0 none; its time in zeros)."""
+        """Feed the sample at time t; return the direction of a confirmed zero crossing of the
+        filtered acceleration (+1 rising, -1 falling, 0 none; its time in zeros).
+
+        Parameters
+        ----------
+        t : float
+            The sample's time, s.
+        acceleration : float
+            The measured acceleration, m/s^2 (heave) or rad/s^2 (pitch).
+        """
         h, zeros = self.h, self.zeros
         self._recent.push(acceleration)
         a_f = self._prefilter.step(acceleration)

@@ -123,7 +123,13 @@ class Feedforward:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Change the communication step (s); the lead follows it, up to MAX_LEAD (warned)."""
+        """Change the communication step; the lead follows it, up to MAX_LEAD (warned).
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         self.h = float(h)
@@ -134,8 +140,16 @@ class Feedforward:
             self._lead = MAX_LEAD
 
     def demand(self, y, y_dot, y_ddot, phi, phi_dot, phi_ddot):
-        """Actuator rates and accelerations (l_dot_b1, l_dot_b2, l_ddot_b1, l_ddot_b2) in
-        m/s, m/s^2 that keep a platform at X = 0 stationary under this base motion."""
+        """Actuator rates and accelerations (l_dot_b1, l_dot_b2, l_ddot_b1, l_ddot_b2) in m/s, m/s^2
+        that keep a platform at X = 0 stationary under this base motion.
+
+        Parameters
+        ----------
+        y, y_dot, y_ddot : float
+            Base heave, m, and its rate, m/s, and acceleration, m/s^2.
+        phi, phi_dot, phi_ddot : float
+            Base pitch, rad, and its rate, rad/s, and acceleration, rad/s^2.
+        """
         hats = self.hats
         _, ld1, _, _, ldd1, _, ld2, _, _, ldd2 = actuators(0.0, 0.0, 0.0, 0.0, y, y_dot, y_ddot, phi, phi_dot,
                                                            phi_ddot, hats.R, hats.a, hats.h)

@@ -57,7 +57,13 @@ class SosFilter:
         self._state = [[0.0, 0.0] for _ in self._sections]
 
     def reset(self, u0: float = 0.0) -> None:
-        """Set the state to the steady state for a constant input u0."""
+        """Set the state to the steady state for a constant input.
+
+        Parameters
+        ----------
+        u0 : float
+            The constant input, in the signal's unit.
+        """
         u = u0
         for k, (b0, b1, b2, _, a1, a2) in enumerate(self._sections):
             y = u * (b0 + b1 + b2) / (1.0 + a1 + a2)
@@ -75,6 +81,13 @@ class SosFilter:
         return b0, b1, b2, a1, a2, self._state[0]
 
     def step(self, u: float) -> float:
+        """Filter one sample: the output for input u (transposed direct form II, section by section).
+
+        Parameters
+        ----------
+        u : float
+            The input sample, in the signal's unit.
+        """
         if len(self._state) == 1:  # a single biquad (every 2nd-order filter) without the loop: 2x faster
             state = self._state[0]
             b0, b1, b2, _, a1, a2 = self._sections[0]
@@ -378,9 +391,25 @@ class Integrator:
         self._u_prev = 0.0
 
     def reset(self, y0: float = 0.0, u0: float = 0.0) -> None:
+        """Restart the integral.
+
+        Parameters
+        ----------
+        y0 : float
+            The integral's new value, in the input's unit times s.
+        u0 : float
+            The input taken as the previous sample, in the input's unit.
+        """
         self.y, self._u_prev = y0, u0
 
     def step(self, u: float) -> float:
+        """Integrate one sample (trapezoidal rule) and return the integral, clamped to [lower, upper].
+
+        Parameters
+        ----------
+        u : float
+            The input sample, in the input's unit.
+        """
         y = self.y + 0.5 * self.h * (u + self._u_prev)
         self._u_prev = u
         self.y = min(self.upper, max(self.lower, y))

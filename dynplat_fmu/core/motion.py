@@ -64,7 +64,13 @@ class SineMotion:
         self.pitch_phase = float(pitch_phase)
 
     def evaluate(self, t: float) -> Motion:
-        """Base motion at time t (s)."""
+        """Base motion at time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         a, w = self.heave_amplitude, self.heave_omega
         s, c = math.sin(w * t + self.heave_phase), math.cos(w * t + self.heave_phase)
         b, v = self.pitch_amplitude, self.pitch_omega
@@ -99,6 +105,13 @@ class SineBank:
         self._matrix = np.array(rows).reshape(6, 2 * self.omega.size)
 
     def evaluate(self, t: float) -> Motion:
+        """Base motion at time t: the sum of the components and its derivatives.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         arg = self.omega * t
         return Motion(*(self._matrix @ np.concatenate((np.sin(arg), np.cos(arg)))).tolist())
 
@@ -184,5 +197,11 @@ class SumOfSines:
         self._bank = SineBank(omega, heave_amp, pitch_amp)
 
     def evaluate(self, t: float) -> Motion:
-        """Base motion at time t (s)."""
+        """Base motion at time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         return self._bank.evaluate(t)

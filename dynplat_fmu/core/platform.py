@@ -107,7 +107,13 @@ class PlatformModel:
 
     # -- physics ---------------------------------------------------------------------------
     def saturate(self, V):
-        """Amplifier output for a command V, V."""
+        """The amplifier output for a command V: V clamped to +-V_max.
+
+        Parameters
+        ----------
+        V : float
+            The voltage command, V.
+        """
         V_max = self.p.V_max
         return V_max if V > V_max else (-V_max if V < -V_max else V)
 
@@ -121,9 +127,26 @@ class PlatformModel:
         return 0.0
 
     def accelerations(self, x, theta, x_dot, theta_dot, V1, V2, base, m_L, d_L, F_L, T_L, detail=False):
-        """X_ddot = (x_ddot, theta_ddot) for amplifier voltages V1, V2 (V) and base motion
-        base = (y, y_dot, y_ddot, phi, phi_dot, phi_ddot). With detail=True also returns the
-        per-actuator (l, l_dot, F, I)."""
+        """X_ddot = (x_ddot m/s^2, theta_ddot rad/s^2) at a state; with detail=True also the
+        per-actuator (l, l_dot, F, I).
+
+        Parameters
+        ----------
+        x, theta : float
+            Platform heave, m, and pitch, rad.
+        x_dot, theta_dot : float
+            Their rates, m/s and rad/s.
+        V1, V2 : float
+            Amplifier voltages of actuators 1 and 2, V.
+        base : Motion
+            Base motion (y, y_dot, y_ddot, phi, phi_dot, phi_ddot), m and rad.
+        m_L, d_L : float
+            Point payload mass, kg, and its offset along the platform toward actuator 2, m.
+        F_L, T_L : float
+            Extra external force on the platform, N, positive down, and torque, N m.
+        detail : bool
+            Whether to return the per-actuator values too.
+        """
         held = _HeldDynamics(self, V1, V2, m_L, d_L, F_L, T_L)
         terms = self._terms_at(base, 0.0)
         if not detail:
@@ -151,8 +174,14 @@ class PlatformModel:
         return MAX_SUBSTEPS * self.max_substep
 
     def check_step(self, h) -> None:
-        """Raise ValueError for a communication step h (s) that would need more than
-        MAX_SUBSTEPS RK4 steps; nothing changes."""
+        """Raise ValueError for a communication step that would need more than MAX_SUBSTEPS RK4
+        steps; nothing changes.
+
+        Parameters
+        ----------
+        h : float
+            The communication step, s.
+        """
         if not h / self.max_substep <= MAX_SUBSTEPS + 1e-9:
             raise ValueError(f"step {h:g} s is above the longest step the Platform supports, "
                              f"{self.longest_step:g} s: it would need {h / self.max_substep:.3g} RK4 steps of at "
@@ -160,12 +189,40 @@ class PlatformModel:
                              f"{MAX_SUBSTEPS} (a longer substep would make the plant unstable)")
 
     def step(self, h, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0):
-        """Advance the state by h seconds (check_step) with amplifier voltages V1, V2 held."""
+        """Advance the state by h (check_step) with amplifier voltages and loads held.
+
+        Parameters
+        ----------
+        h : float
+            The communication step, s.
+        V1, V2 : float
+            Amplifier voltages of actuators 1 and 2, V.
+        base : Motion
+            Base motion at the start of the step (y, y_dot, y_ddot, phi, phi_dot, phi_ddot), m and rad.
+        m_L, d_L : float
+            Point payload mass, kg, and its offset along the platform toward actuator 2, m.
+        F_L, T_L : float
+            Extra external force on the platform, N, positive down, and torque, N m.
+        """
         self._integrate(h, _HeldDynamics(self, V1, V2, m_L, d_L, F_L, T_L), base)
 
     def step_and_read(self, h, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> tuple:
         """step(), then signal_values() at the new state for the base at the end of the step
-        (base_at_end): what the FMU outputs after each step, its held terms formed once."""
+        (base_at_end): what the FMU outputs after each step, its held terms formed once.
+
+        Parameters
+        ----------
+        h : float
+            The communication step, s.
+        V1, V2 : float
+            Amplifier voltages of actuators 1 and 2, V.
+        base : Motion
+            Base motion at the start of the step, m and rad.
+        m_L, d_L : float
+            Point payload mass, kg, and its offset along the platform toward actuator 2, m.
+        F_L, T_L : float
+            Extra external force on the platform, N, positive down, and torque, N m.
+        """
         held = _HeldDynamics(self, V1, V2, m_L, d_L, F_L, T_L)
         self._integrate(h, held, base)
         return self._values(held, self._base_at(base, h))
@@ -203,11 +260,35 @@ class PlatformModel:
         self.state = [x, th, xd, thd]
 
     def signal_values(self, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> tuple:
-        """signals() as one flat tuple, in the order of PlantSignals.__slots__."""
+        """signals() as one flat tuple, in the order of PlantSignals.__slots__.
+
+        Parameters
+        ----------
+        V1, V2 : float
+            Amplifier voltages of actuators 1 and 2, V.
+        base : Motion
+            Base motion now, m and rad.
+        m_L, d_L : float
+            Point payload mass, kg, and its offset along the platform toward actuator 2, m.
+        F_L, T_L : float
+            Extra external force on the platform, N, positive down, and torque, N m.
+        """
         return self._values(_HeldDynamics(self, V1, V2, m_L, d_L, F_L, T_L), self._base_at(base, 0.0))
 
     def signals(self, V1, V2, base, m_L=0.0, d_L=0.0, F_L=0.0, T_L=0.0) -> PlantSignals:
-        """All true signals at the current state for held voltages V1, V2 and base motion `base`."""
+        """All true signals at the current state for held voltages and loads.
+
+        Parameters
+        ----------
+        V1, V2 : float
+            Amplifier voltages of actuators 1 and 2, V.
+        base : Motion
+            Base motion now, m and rad.
+        m_L, d_L : float
+            Point payload mass, kg, and its offset along the platform toward actuator 2, m.
+        F_L, T_L : float
+            Extra external force on the platform, N, positive down, and torque, N m.
+        """
         s = PlantSignals()
         for name, value in zip(PlantSignals.__slots__, self.signal_values(V1, V2, base, m_L, d_L, F_L, T_L)):
             setattr(s, name, value)
@@ -227,7 +308,15 @@ class PlatformModel:
                 a_P1, a_P2, a_B1, a_B2, y, phi, stroke_alarm)
 
     def base_at_end(self, base, h):
-        """The base motion the plant assumes at the end of a step of h seconds (for its outputs)."""
+        """The base motion the plant assumes at the end of a step (for its outputs).
+
+        Parameters
+        ----------
+        base : Motion
+            Base motion at the start of the step, m and rad.
+        h : float
+            The step, s.
+        """
         return self._base_at(base, h)
 
 

@@ -152,12 +152,20 @@ class RaoTable:
             self.headings[math.radians(float(heading))] = (w, heave, pitch)
 
     def raos(self, omega, heading=HEAD_SEAS):
-        """(heave m/m, pitch rad/m) complex RAOs at omega (rad/s): for one `heading` (rad), which
-        must be tabulated, or for an array of headings, one per frequency (a short-crested sea),
-        interpolated linearly in heading between the tabulated ones. A table whose headings
-        lie within [0, 180] deg is taken as that of a hull symmetric about its centreline
-        (heave and pitch at 360 deg - beta equal those at beta); one with more headings is
-        interpolated around the circle."""
+        """(heave m/m, pitch rad/m) complex RAOs at omega.
+
+        A table whose headings lie within [0, 180] deg is taken as that of a hull symmetric about
+        its centreline (heave and pitch at 360 deg - beta equal those at beta); one with more
+        headings is interpolated around the circle.
+
+        Parameters
+        ----------
+        omega : float or array_like
+            Wave angular frequencies, rad/s.
+        heading : float or array_like
+            Wave heading beta, rad: one, which must be tabulated, or an array of one per frequency
+            (a short-crested sea), interpolated linearly in heading between the tabulated ones.
+        """
         omega = np.asarray(omega, dtype=float)
         if np.ndim(heading):
             return self._interpolated(omega, np.asarray(heading, dtype=float))

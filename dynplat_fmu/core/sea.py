@@ -368,9 +368,15 @@ class IrregularSea:
         self._bank = SineBank(self.omega, heave, pitch)
 
     def raos(self, omega, heading=None):
-        """(heave m/m, pitch rad/m) complex RAOs of the box hull or the table at full-scale omega
-        (rad/s), at their reference point, for `heading` (rad, one or one per frequency; None:
-        the sea's mean heading)."""
+        """(heave m/m, pitch rad/m) complex RAOs of the box hull or the table, at their reference point.
+
+        Parameters
+        ----------
+        omega : float or array_like
+            Full-scale wave angular frequencies, rad/s.
+        heading : float or array_like, optional
+            Wave heading beta, rad: one, or one per frequency; None: the sea's mean heading.
+        """
         heading = self.heading if heading is None else heading
         if self.table is not None:
             return self.table.raos(omega, heading)
@@ -382,7 +388,13 @@ class IrregularSea:
         return _rms(self.heave_amplitude), _rms(self.pitch_amplitude)
 
     def evaluate(self, t: float) -> Motion:
-        """Base motion at model-scale time t (s)."""
+        """Base motion at model-scale time t.
+
+        Parameters
+        ----------
+        t : float
+            Model-scale time, s.
+        """
         return self._bank.evaluate(t)
 
 

@@ -260,7 +260,7 @@ class Instrumentation:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Redesign the anti-aliasing filters for a new sample time h (s).
+        """Redesign the anti-aliasing filters for a new sample time.
 
         A running filter restarts at steady state on its last output, so the reading does not
         jump. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff).
@@ -268,6 +268,11 @@ class Instrumentation:
         at 200 Hz, where the noise gain's 1e6-sample sum is still exact to ~1e-6), with no
         upper bound; the ideal mode takes any h > 0. A shorter step raises ValueError and
         changes nothing.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
         """
         if not h > 0.0:
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
@@ -381,8 +386,14 @@ class Instrumentation:
         return values
 
     def command(self, V1: float, V2: float) -> tuple[float, float]:
-        """Voltage commands (V) as the DAC outputs them: identity in ideal mode; in rig mode
-        the nearest of the 2**dac_bits levels -V_max + code·2V_max/2**dac_bits, clipped."""
+        """Voltage commands as the DAC outputs them: identity in ideal mode; in rig mode the nearest
+        of the 2**dac_bits levels -V_max + code·2V_max/2**dac_bits, clipped.
+
+        Parameters
+        ----------
+        V1, V2 : float
+            The commands to actuators 1 and 2, V.
+        """
         if self.mode == MODE_IDEAL:
             return float(V1), float(V2)
         lo, lsb, inv_lsb, top = self._dac_lo, self._dac_lsb, self._dac_inv_lsb, self._dac_top

@@ -243,14 +243,19 @@ class SystemIdentification:
         self.set_sample_time(sample_time)
 
     def set_sample_time(self, h: float) -> None:
-        """Redesign every filter for the step h (s). A running H restarts settled on its last
-        input (identically on force and acceleration, so H Q = M H X_ddot still holds); the
-        estimate low-passes restart settled on their last outputs; the RLS forgetting factor
-        follows h. A cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff).
-        The step range is h >= filters.smallest_step of the lowest cut-off (3.2e-6 s at the
-        default 0.5 Hz), with no upper bound but in MODE_RLS h <= RLS_MEMORY_STEPS x
-        rls_memory (40 s at the default 2 s); a step outside raises ValueError and changes
-        nothing."""
+        """Redesign every filter for the step h. A running H restarts settled on its last input
+        (identically on force and acceleration, so H Q = M H X_ddot still holds); the estimate
+        low-passes restart settled on their last outputs; the RLS forgetting factor follows h. A
+        cut-off above the new Nyquist frequency is lowered (filters.usable_cutoff). The step
+        range is h >= filters.smallest_step of the lowest cut-off (3.2e-6 s at the default 0.5 Hz),
+        with no upper bound but in MODE_RLS h <= RLS_MEMORY_STEPS x rls_memory (40 s at the
+        default 2 s); a step outside raises ValueError and changes nothing.
+
+        Parameters
+        ----------
+        h : float
+            The new sample time, s.
+        """
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"sample time must be > 0 s, got {h!r}")
         if self.mode == MODE_RLS and h > RLS_MEMORY_STEPS * self.rls_memory:

@@ -282,10 +282,21 @@ class VesselAdapter:
 
     def step(self, t: float, h: float, down: float, pitch: float,
              down_rate: float | None = None, pitch_rate: float | None = None) -> Motion:
-        """Advance from t to t + h (s) and return the base motion at t + h.
+        """Advance from t to t + h and return the base motion at t + h.
 
-        The inputs are taken as the vendor's values at t + h (a Gauss-Seidel master that
-        steps the vessel first); under Jacobi they are one step older, a 0.67 ms lag.
+        The inputs are taken as the vendor's values at t + h (a Gauss-Seidel master that steps the
+        vessel first); under Jacobi they are one step older, a 0.67 ms lag.
+
+        Parameters
+        ----------
+        t : float
+            The step's start time, s.
+        h : float
+            The step, s.
+        down, pitch : float
+            The vendor's NED down position of the CG, m (positive down), and pitch, rad, at t + h.
+        down_rate, pitch_rate : float, optional
+            Their rates, m/s and rad/s; None when the vendor gives positions only.
         """
         if not h > 0.0:
             raise ValueError(f"VesselAdapter: step size {h} s must be > 0")
@@ -356,7 +367,15 @@ class VesselAdapter:
                 f"the Platform's stroke (default) is +-{p.stroke:g} m, so it will hit its end stops")
 
     def convert(self, down: float, pitch: float, down_rate: float = 0.0, pitch_rate: float = 0.0) -> Motion:
-        """Base motion for a vessel state with no acceleration (used at initialisation)."""
+        """Base motion for a vessel state with no acceleration (used at initialisation).
+
+        Parameters
+        ----------
+        down, pitch : float
+            The vendor's NED down position of the CG, m (positive down), and pitch, rad.
+        down_rate, pitch_rate : float
+            Their rates, m/s and rad/s.
+        """
         return self._base_point((down, down_rate, 0.0), (pitch, pitch_rate, 0.0))
 
     def _base_point(self, down, pitch) -> Motion:
