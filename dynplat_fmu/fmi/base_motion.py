@@ -73,31 +73,36 @@ class BaseMotionSlave(DynplatSlave):
     )
     OUTPUTS = MOTION_OUTPUTS
 
-    def create(self, p):
-        mode = p["mode"]
+    def create(self, parameters):
+        """The motion source `mode` selects: 0 SineMotion, 1 SumOfSines, 2 IrregularSea, 3 CsvMotion."""
+        mode = parameters["mode"]
         if mode == 0:
-            self.core = SineMotion(heave_amplitude=p["heave_amplitude"], heave_omega=p["heave_omega"],
-                                   heave_phase=p["heave_phase"], pitch_amplitude=p["pitch_amplitude"],
-                                   pitch_omega=p["pitch_omega"], pitch_phase=p["pitch_phase"])
+            self.core = SineMotion(
+                heave_amplitude=parameters["heave_amplitude"], heave_omega=parameters["heave_omega"],
+                heave_phase=parameters["heave_phase"], pitch_amplitude=parameters["pitch_amplitude"],
+                pitch_omega=parameters["pitch_omega"], pitch_phase=parameters["pitch_phase"])
         elif mode == 1:
-            self.core = SumOfSines(heave=p["heave_components"], pitch=p["pitch_components"])
+            self.core = SumOfSines(heave=parameters["heave_components"], pitch=parameters["pitch_components"])
         elif mode == 2:
-            self.core = IrregularSea(significant_wave_height=p["Hs"], peak_period=p["Tp"], gamma=p["gamma"],
-                                     vessel_length=p["vessel_length"], froude_scale=p["froude_scale"],
-                                     seed=p["seed"], components=p["n_components"],
-                                     heave_significant_amplitude=p["heave_significant_amplitude"],
-                                     pitch_rms=p["pitch_rms"], rao_model=p["rao_model"],
-                                     vessel_breadth=p["vessel_breadth"], vessel_draft=p["vessel_draft"],
-                                     block_coefficient=p["block_coefficient"], heading=p["heading"],
-                                     rao_table=p["rao_table"], base_point_x=p["base_point_x"],
-                                     spreading_exponent=p["spreading_exponent"])
+            self.core = IrregularSea(
+                significant_wave_height=parameters["Hs"], peak_period=parameters["Tp"], gamma=parameters["gamma"],
+                vessel_length=parameters["vessel_length"], froude_scale=parameters["froude_scale"],
+                seed=parameters["seed"], components=parameters["n_components"],
+                heave_significant_amplitude=parameters["heave_significant_amplitude"],
+                pitch_rms=parameters["pitch_rms"], rao_model=parameters["rao_model"],
+                vessel_breadth=parameters["vessel_breadth"], vessel_draft=parameters["vessel_draft"],
+                block_coefficient=parameters["block_coefficient"], heading=parameters["heading"],
+                rao_table=parameters["rao_table"], base_point_x=parameters["base_point_x"],
+                spreading_exponent=parameters["spreading_exponent"])
         else:
-            self.core = CsvMotion(p["csv_file"], table=p["csv_table"] or None)
+            self.core = CsvMotion(parameters["csv_file"], table=parameters["csv_table"] or None)
 
     def initial_outputs(self, inputs):
+        """The source's motion at the start time."""
         return list(self.core.evaluate(self._start_time))
 
     def advance(self, t, h, inputs):
+        """The source's motion at t + h: a source is a function of time, with nothing to integrate."""
         return list(self.core.evaluate(t + h))
 
 
@@ -129,20 +134,23 @@ class VesselAdapterSlave(DynplatSlave):
                                                                               "pitch_rate"))
                     for p in MOTION_OUTPUTS)
 
-    def create(self, p):
-        self.core = _Adapter(VesselAdapter(lever_x=p["lever_x"], lever_z=p["lever_z"],
-                                           orientation=p["orientation"], bandwidth=p["bandwidth"],
-                                           history=p["history"], position_history=p["position_history"],
-                                           base_point=p["base_point"]),
-                             p["use_rates"])
+    def create(self, parameters):
+        """The VesselAdapter its parameters configure, with or without the vendor's rates."""
+        self.core = _Adapter(VesselAdapter(
+            lever_x=parameters["lever_x"], lever_z=parameters["lever_z"], orientation=parameters["orientation"],
+            bandwidth=parameters["bandwidth"], history=parameters["history"],
+            position_history=parameters["position_history"], base_point=parameters["base_point"]),
+            parameters["use_rates"])
 
     def initial_outputs(self, inputs):
+        """The base motion of the vendor's state at the start, taken at rest in acceleration."""
         down, pitch, down_rate, pitch_rate = inputs
         if not self.core.use_rates:
             down_rate = pitch_rate = 0.0
         return list(self.core.adapter.convert(down, pitch, down_rate, pitch_rate))
 
     def advance(self, t, h, inputs):
+        """The adapter's base motion at t + h, its plausibility warnings logged once each."""
         outputs = list(self.core.step(t, h, inputs))
         pending = self.core.adapter.pending_warnings
         if pending:  # the adapter's plausibility checks (core VesselAdapter), once each

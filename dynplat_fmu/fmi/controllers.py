@@ -88,7 +88,14 @@ class ControllerSlave(DynplatSlave):
     SAMPLED = True   # the core is designed for a sample time (its filters, buffers or lead)
 
     def make_core(self, p: dict):
-        """The core from the parameter values p (port name -> value)."""
+        """The core for the parameter values: CORE(SETTINGS(...), hats=HatParameters(...),
+        sample_time=DEFAULT_STEP), the estimates with HATS, the sample time when SAMPLED.
+
+        Parameters
+        ----------
+        p : dict
+            Parameter port name -> value, in the port's unit (an estimate's port with suffix _hat).
+        """
         options = {}
         if self.HATS:
             options["hats"] = HatParameters(**{f.name: p[f"{f.name}_hat"] for f in fields(HatParameters)})
@@ -97,19 +104,24 @@ class ControllerSlave(DynplatSlave):
         return self.CORE(self.SETTINGS(**{f.name: p[f.name] for f in fields(self.SETTINGS)}), **options)
 
     def create(self, parameters):
+        """The core make_core builds."""
         self.core = self.make_core(parameters)
 
     def initial_outputs(self, inputs):
+        """The core's response to the start inputs, taken as the sample at the start time."""
         return list(self.core.step(self._start_time, *inputs))
 
     def advance(self, t, h, inputs):
+        """The core's response to the inputs as the sample at t + h, after redesigning it for a
+        step h other than its own (warnings logged).
+        """
         designed_for = getattr(self.core, "h", h)
         if h != designed_for and changed_step(h, designed_for):
             self.logging_warnings(self.core.set_sample_time, h)
         return self.core.step(t + h, *inputs)   # a tuple or list, in OUTPUTS order
 
     def step_rule(self):
-        # advance() at the step the core is designed for (any step for a core without one)
+        """advance() at the step the core is designed for (any step for a core without one)."""
         return self.core.step, fast_path.AT_END, getattr(self.core, "h", None)
 
 

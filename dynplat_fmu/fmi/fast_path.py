@@ -65,8 +65,16 @@ class FastPath:
         self._set = (None, None, ())  # set_real's last (vrs, slice or None, range checks)
 
     def get_real(self, vrs, store):
-        """The values at vrs in store (the slave's value store), or None unless every
-        reference names a Real variable (the slave's checked path then answers)."""
+        """The values at vrs in store, or None unless every reference names a Real variable (the
+        slave's checked path then answers).
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as the host passed them.
+        store : Values or SharedValues
+            The slave's value store.
+        """
         known, plan = self._get
         if vrs != known:
             if not self._real_vrs.issuperset(vrs):
@@ -76,8 +84,18 @@ class FastPath:
         return values[plan] if plan is not None else [values[vr] for vr in vrs]
 
     def set_real(self, vrs, values, store) -> bool:
-        """Whether values went into store at vrs: False, with nothing stored, unless every
-        reference names a Real input and every value is finite and within its range."""
+        """Whether values went into store at vrs: False, with nothing stored, unless every reference
+        names a Real input and every value is finite and within its range.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as the host passed them.
+        values : list of float
+            Their new values, in the variables' units.
+        store : Values or SharedValues
+            The slave's value store.
+        """
         known, plan, ranges = self._set
         if vrs != known:
             if not self._real_inputs.issuperset(vrs):
@@ -100,7 +118,17 @@ class FastPath:
         return True
 
     def stepper(self, slave, rule, refusals):
-        """A `Stepper` for slave's do_step, or None when the slave has no step rule."""
+        """A `Stepper` for slave's do_step, or None when the slave has no step rule.
+
+        Parameters
+        ----------
+        slave : DynplatSlave
+            The slave whose do_step it takes.
+        rule : tuple or None
+            The slave's step_rule(): (step, form, design step in s or None).
+        refusals : tuple of type
+            The exceptions a step may raise for values it refuses (reported as fmi2Error).
+        """
         if rule is None:
             return None
         step, form, design_step = rule
@@ -109,9 +137,20 @@ class FastPath:
                        slave._diverged, refusals)
 
     def share(self, store, resources: str, model_name: str):
-        """store as a `SharedValues` the guard reads and writes, or store itself when no
-        guard takes it (a slave run in Python, an FMU without the guard, the guard's fast
-        path switched off). Called in the slave's fmi2ExitInitializationMode."""
+        """store as a `SharedValues` the guard reads and writes, or store itself when no guard takes it
+        (a slave run in Python, an FMU without the guard, the guard's fast path switched off).
+        Called in the slave's fmi2ExitInitializationMode.
+
+        Parameters
+        ----------
+        store : Values
+            The slave's value store.
+        resources : str
+            The FMU's resources folder ("" for a slave run in Python): the guard's library is
+            binaries/linux64/<model_name>.so beside it.
+        model_name : str
+            The FMU's model name.
+        """
         if not resources:
             return store
         library = Path(resources).parent / "binaries" / "linux64" / f"{model_name}.so"
@@ -182,12 +221,20 @@ class SharedValues:
         self._list[self._tail] = outputs[n_out:]
 
     def read(self) -> list:
+        """Every value by value reference, the shared ones read from the C arrays (a new list)."""
         values = self._list.copy()
         values[self._in] = self._read_inputs()
         values[self._out] = self._read_outputs()
         return values
 
     def write(self, values: list) -> None:
+        """Make the store hold `values`, the shared ones written into the C arrays.
+
+        Parameters
+        ----------
+        values : list
+            Every variable's value, by value reference.
+        """
         self._pack_inputs(*values[self._in])
         self._pack_outputs(*values[self._out])
         self._list[:] = values

@@ -102,6 +102,7 @@ class PlatformSlave(DynplatSlave):
                          initial_depends_on=_INPUT_NAMES),))
 
     def create(self, parameters):
+        """The plant (PlatformModel) and its Instrumentation from the parameters."""
         plant = PlatformParameters(**{f.name: parameters[f.name] for f in fields(PlatformParameters)})
         model = PlatformModel(params=plant, **{name: parameters[name] for name in (
             "x0", "theta0", "x_dot0", "theta_dot0", "n_substeps", "hold_base", "max_substep")})
@@ -117,15 +118,19 @@ class PlatformSlave(DynplatSlave):
         self.core = _PlatformCore(model, sensors)
 
     def initial_outputs(self, inputs):
+        """The measured and true signals at the initial state."""
         return self.core.outputs(inputs, 0.0)
 
     def advance(self, t, h, inputs):
+        """The outputs after integrating over the step, the sensors redesigned first for a step h other
+        than theirs (warnings logged).
+        """
         if h != self.core.sample_time and changed_step(h, self.core.sample_time):
             self.logging_warnings(self.core.set_sample_time, h)
         return self.core.advance(h, inputs)
 
     def step_rule(self):
-        # advance() at the step the sensors are designed for
+        """advance() at the step the sensors are designed for, with the step passed on."""
         return self.core.advance, fast_path.WITH_STEP, self.core.sample_time
 
 

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from pythonfmu.enums import Fmi2Causality, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
 from ..core.declare import BOOLEAN, INTEGER, REAL, kind
 
 STRING = "String"   # REAL, INTEGER and BOOLEAN are the kinds of core.declare's fields
@@ -69,9 +72,34 @@ class Port:
 
     @property
     def variability(self) -> str:
+        """FMI variability: "fixed" for a parameter, "continuous" for a Real, else "discrete"."""
         if self.causality == "parameter":
             return "fixed"
         return "continuous" if self.type == REAL else "discrete"
+
+
+def pythonfmu_variable(port: Port):
+    """The pythonfmu variable a slave registers for `port` (Fmi2Slave.register_variable).
+
+    pythonfmu wants accessors per variable; DynplatSlave overrides the bulk accessors instead,
+    so these are never called.
+
+    Parameters
+    ----------
+    port : Port
+        The variable's declaration.
+    """
+    return _VARIABLE_CLASS[port.type](
+        port.name, causality=getattr(Fmi2Causality, port.causality),
+        variability=getattr(Fmi2Variability, port.variability), description=port.description,
+        getter=_unused, setter=_unused)
+
+
+_VARIABLE_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
+
+
+def _unused(*_):
+    raise AssertionError("per-variable accessors are not used")
 
 
 def parameter(name, start, unit, description, type=REAL, min=None, max=None) -> Port:

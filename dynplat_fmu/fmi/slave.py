@@ -20,7 +20,8 @@ Value references arrive from pythonfmu as a signed C int, so a reference of 2^31
 negative Python int: every access checks that each reference names a variable and refuses
 the others with fmi2Error, naming the reference as the host passed it (unsigned).
 
-Serialized FMU states use the data-only format of fmu_state.py.
+The phases and the FMU state a slave saves and restores are slave_state.py's; serialized, in
+the data-only format of fmu_state.py.
 """
 from __future__ import annotations
 
@@ -31,23 +32,27 @@ import math
 import sys
 import warnings
 
-from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
-from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .._version import __version__
-from . import fast_path, fmu_state
-from .ports import BOOLEAN, INTEGER, REAL, STRING, Port
+from . import fast_path, slave_state
+from .ports import BOOLEAN, INTEGER, REAL, STRING, Port, pythonfmu_variable
+from .slave_state import INITIALIZATION, INSTANTIATED, STEPPING, TERMINATED, RefusedState
 from .value_store import Values
 
-_VARIABLE_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _PYTHON_TYPE = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
-_INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED = "instantiated", "initialization", "stepping", "terminated"
-_PHASES = (_INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED)
 
 
 class DynplatSlave(Fmi2Slave):
     """Base of the product's slaves. Subclasses set the class attributes below.
+
+    A concrete slave implements the template hooks create, initial_outputs and advance,
+    documented here. The FMI 2.0 functions pythonfmu calls, setup_experiment,
+    enter_initialization_mode, exit_initialization_mode, do_step, terminate, get_real,
+    get_integer, get_boolean, get_string, set_real, set_integer, set_boolean and set_string,
+    take the arguments the standard documents for the function of that name (do_step's
+    current_time and step_size, s; vrs, value references; values in the variables' units).
 
     Parameters
     ----------
@@ -71,6 +76,7 @@ class DynplatSlave(Fmi2Slave):
 
     @classmethod
     def ports(cls) -> tuple[Port, ...]:
+        """Every port, in value-reference order: PARAMETERS, INPUTS, OUTPUTS."""
         return cls.PARAMETERS + cls.INPUTS + cls.OUTPUTS
 
     def __init__(self, **kwargs):
@@ -93,29 +99,47 @@ class DynplatSlave(Fmi2Slave):
         self._outputs = slice(self._inputs.stop, len(ports))
         self._values = Values([p.start if p.start is not None else _PYTHON_TYPE[p.type]() for p in ports],
                               self._inputs, self._outputs)
-        self._phase = _INSTANTIATED
+        self._phase = INSTANTIATED
         self._start_time = 0.0
         self.core = None
         self._fast = fast_path.FastPath(ports, self._inputs, self._outputs) if fast_path.switched_on() else None
         for port in ports:
-            variable = _VARIABLE_CLASS[port.type](
-                port.name, causality=getattr(Fmi2Causality, port.causality),
-                variability=getattr(Fmi2Variability, port.variability), description=port.description,
-                getter=_unused, setter=_unused)
-            self.register_variable(variable)
+            self.register_variable(pythonfmu_variable(port))
 
     # -- what a concrete slave implements ------------------------------------------------
     def create(self, parameters: dict) -> None:
-        """Build self.core from parameter values by name; raise ValueError for bad ones."""
+        """Build self.core from the parameter values; raise ValueError for bad ones.
+
+        Parameters
+        ----------
+        parameters : dict
+            Parameter port name -> value, in the port's unit.
+        """
         raise NotImplementedError
 
     def initial_outputs(self, inputs: list) -> list:
-        """Outputs at the start time, in OUTPUTS order."""
+        """The outputs at the start time, in OUTPUTS order.
+
+        Parameters
+        ----------
+        inputs : list
+            The inputs' values at the start time, in INPUTS order.
+        """
         raise NotImplementedError
 
     def advance(self, t: float, h: float, inputs: list):
-        """Advance from t to t + h with inputs held; return the outputs at t + h (a list or
-        tuple in OUTPUTS order)."""
+        """Advance from t to t + h with the inputs held; return the outputs at t + h (a list or
+        tuple in OUTPUTS order).
+
+        Parameters
+        ----------
+        t : float
+            The step's start time, s.
+        h : float
+            The communication step, s.
+        inputs : list
+            The inputs' values, in INPUTS order (the sample INPUT_SAMPLING names).
+        """
         raise NotImplementedError
 
     def step_rule(self):
@@ -133,8 +157,16 @@ class DynplatSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
 
     def logging_warnings(self, action, *args):
-        """action(*args), with the Python warnings it raises logged as FMI warnings. Only
-        for rare calls (build, redesign): catching warnings costs microseconds."""
+        """action(*args), with the Python warnings it raises logged as FMI warnings. Only for rare
+        calls (build, redesign): catching warnings costs microseconds.
+
+        Parameters
+        ----------
+        action : callable
+            What to call.
+        *args
+            Its arguments.
+        """
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             result = action(*args)
@@ -143,6 +175,7 @@ class DynplatSlave(Fmi2Slave):
         return result
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment: keep the start time; a non-finite one is refused."""
         # pythonfmu 0.7 passes the start time only; the stop time and tolerance are the guard's to check.
         if not math.isfinite(start_time):
             self._error(f"fmi2SetupExperiment: start time {start_time} is not finite; refused")
@@ -150,10 +183,11 @@ class DynplatSlave(Fmi2Slave):
         self._start_time = float(start_time)
 
     def enter_initialization_mode(self, *args):
-        if self._phase != _INSTANTIATED:
+        """fmi2EnterInitializationMode, from the instantiated phase only."""
+        if self._phase != INSTANTIATED:
             self._error(f"fmi2EnterInitializationMode called in state '{self._phase}'")
             return
-        self._phase = _INITIALIZATION
+        self._phase = INITIALIZATION
 
     def _compute_initial_outputs(self) -> None:
         """Build the core from the parameters set so far and put the outputs it gives for
@@ -175,7 +209,8 @@ class DynplatSlave(Fmi2Slave):
                 pass
 
     def exit_initialization_mode(self):
-        if self._phase != _INITIALIZATION:
+        """fmi2ExitInitializationMode: build the core and its initial outputs, then step."""
+        if self._phase != INITIALIZATION:
             self._error(f"fmi2ExitInitializationMode called in state '{self._phase}'")
             return
         try:
@@ -183,7 +218,7 @@ class DynplatSlave(Fmi2Slave):
         except _REFUSALS as e:
             self._error(f"initialisation refused: {_reason(e)}")
             return
-        self._phase = _STEPPING
+        self._phase = STEPPING
         if self._fast:  # fast path
             self._values = self._fast.share(self._values, self.resources, self.MODEL_NAME)
         self._install_stepper()
@@ -192,13 +227,15 @@ class DynplatSlave(Fmi2Slave):
         """Fast path: pythonfmu calls do_step by name, so an instance attribute takes the call
         in the stepping phase (fast_path.Stepper); in any other phase the class's checked do_step."""
         self.__dict__.pop("do_step", None)
-        if self._fast and self._phase == _STEPPING:
+        if self._fast and self._phase == STEPPING:
             stepper = self._fast.stepper(self, self.step_rule(), _REFUSALS)
             if stepper is not None:
                 self.do_step = stepper
 
     def do_step(self, current_time, step_size):
-        if self._phase != _STEPPING:
+        """fmi2DoStep through advance(); refused before initialisation, for a step not > 0 or a
+        diverged model."""
+        if self._phase != STEPPING:
             self._error(f"fmi2DoStep called in state '{self._phase}' (initialise first)")
             return True
         if not (math.isfinite(step_size) and step_size > 0.0):
@@ -228,12 +265,13 @@ class DynplatSlave(Fmi2Slave):
         return False
 
     def terminate(self):
-        self._phase = _TERMINATED
+        """fmi2Terminate: no step after it."""
+        self._phase = TERMINATED
         self._install_stepper()
 
     # -- variable access -----------------------------------------------------------------
     def _get(self, vrs, type_):
-        if self._phase == _INITIALIZATION:
+        if self._phase == INITIALIZATION:
             self._initial_outputs_in_initialization_mode(vrs)
         ports, values = self._ports, self._values.read()
         result = []
@@ -259,7 +297,7 @@ class DynplatSlave(Fmi2Slave):
                 self._error(f"variable {port.name} is {port.type}, not {type_}")
             elif port.causality == "output":
                 self._error(f"output {port.name} cannot be set")
-            elif port.causality == "parameter" and phase not in (_INSTANTIATED, _INITIALIZATION):
+            elif port.causality == "parameter" and phase not in (INSTANTIATED, INITIALIZATION):
                 self._error(f"parameter {port.name} is fixed and cannot be set after initialisation "
                             f"(value {value!r} refused)")
             elif type_ == REAL and not math.isfinite(value):
@@ -277,34 +315,42 @@ class DynplatSlave(Fmi2Slave):
                     f"references 0 to {len(self._ports) - 1}); refused")
 
     def get_real(self, vrs):
+        """fmi2GetReal, checked as get_integer (through the fast path when it knows the references)."""
         fast = self._fast  # fast path
-        if fast and self._phase != _INITIALIZATION:
+        if fast and self._phase != INITIALIZATION:
             values = fast.get_real(vrs, self._values)
             if values is not None:
                 return values
         return self._get(vrs, REAL)
 
     def get_integer(self, vrs):
+        """fmi2GetInteger; like every get, refuses an unknown reference or another type's."""
         return self._get(vrs, INTEGER)
 
     def get_boolean(self, vrs):
+        """fmi2GetBoolean, checked as get_integer."""
         return self._get(vrs, BOOLEAN)
 
     def get_string(self, vrs):
+        """fmi2GetString, checked as get_integer."""
         return self._get(vrs, STRING)
 
     def set_real(self, vrs, values):
+        """fmi2SetReal: each value checked (type, causality, phase, finite, range) or refused."""
         fast = self._fast  # fast path
         if not (fast and fast.set_real(vrs, values, self._values)):
             self._set(vrs, values, REAL)
 
     def set_integer(self, vrs, values):
+        """fmi2SetInteger, each value checked as set_real's."""
         self._set(vrs, values, INTEGER)
 
     def set_boolean(self, vrs, values):
+        """fmi2SetBoolean, each value checked as set_real's."""
         self._set(vrs, [bool(v) for v in values], BOOLEAN)
 
     def set_string(self, vrs, values):
+        """fmi2SetString, each value checked as set_real's."""
         self._set(vrs, values, STRING)
 
     # -- FMU state: everything that evolves, not only the registered variables ------------
@@ -313,7 +359,7 @@ class DynplatSlave(Fmi2Slave):
                               "start_time": self._start_time, "core": self.core})
 
     def _set_fmu_state(self, state):
-        if type(state) is _RefusedState:
+        if type(state) is RefusedState:
             self._error(f"fmi2SetFMUstate: the state given to fmi2DeSerializeFMUstate was refused: {state.reason}; "
                         "the instance keeps its current state")
             return
@@ -322,53 +368,14 @@ class DynplatSlave(Fmi2Slave):
         self._phase, self._start_time, self.core = state["phase"], state["start_time"], state["core"]
         self._install_stepper()   # its step belongs to the core it replaced
 
-    # pythonfmu calls these two on the class (no instance to log to), and a raise there would
-    # end the instance with fmi2Fatal. The guard has already refused bytes that fail its own
-    # header (length, CRC-32, GUID); what this model refuses beyond that (bytes crafted to pass
-    # it) decodes to a _RefusedState, which fmi2SetFMUstate reports as fmi2Error.
+    # pythonfmu calls these two on the class (slave_state.py says why they never raise).
     @classmethod
     def _fmu_state_to_bytes(cls, state) -> bytes:
-        if type(state) is _RefusedState:
-            return state.data
-        return fmu_state.encode(state, cls.MODEL_NAME)
+        return slave_state.to_bytes(state, cls.MODEL_NAME)
 
     @classmethod
     def _fmu_state_from_bytes(cls, data: bytes):
-        try:
-            state = fmu_state.decode(data, cls.MODEL_NAME)
-            cls._check_state(state)
-        except fmu_state.StateError as e:
-            return _RefusedState(str(e), bytes(data))
-        return state
-
-    @classmethod
-    def _check_state(cls, state) -> None:
-        """StateError unless state has the shape _get_fmu_state gives this model."""
-        if type(state) is not dict or set(state) != {"values", "phase", "start_time", "core"}:
-            raise fmu_state.StateError("not a state dictionary with values, phase, start_time and core")
-        ports, values = cls.ports(), state["values"]
-        if type(values) is not list or len(values) != len(ports):
-            raise fmu_state.StateError(f"expected a list of {len(ports)} variable values")
-        for port, value in zip(ports, values):
-            if type(value) not in _STATE_TYPES[port.type]:
-                raise fmu_state.StateError(f"value {value!r} of {port.name} is not {port.type}")
-        if state["phase"] not in _PHASES:
-            raise fmu_state.StateError(f"unknown phase {state['phase']!r}")
-        if type(state["start_time"]) is not float or not math.isfinite(state["start_time"]):
-            raise fmu_state.StateError(f"start time {state['start_time']!r} is not a finite float")
-
-
-# The Python types a variable's value may have in a state (a Real's start may be written as an int).
-_STATE_TYPES = {REAL: (float, int), INTEGER: (int,), BOOLEAN: (bool,), STRING: (str,)}
-
-
-class _RefusedState:
-    """What fmi2DeSerializeFMUstate gives for bytes it refuses: why, and the bytes as given."""
-
-    __slots__ = ("reason", "data")
-
-    def __init__(self, reason: str, data: bytes):
-        self.reason, self.data = reason, data
+        return slave_state.from_bytes(data, cls.MODEL_NAME, cls.ports())
 
 
 # What a core raises for values it cannot work with: ValueError for what it checks, ArithmeticError
@@ -413,7 +420,3 @@ def restore_namespace_reference(namespace: dict) -> None:
     """
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
 
-
-def _unused(*_):
-    """pythonfmu wants accessors per variable; DynplatSlave overrides the bulk accessors instead."""
-    raise AssertionError("per-variable accessors are not used")
