@@ -144,7 +144,13 @@ class System:
     events: list[Event] = field(default_factory=list)   # the scenario events
 
     def component(self, name: str) -> Component:
-        """The component called `name`; KeyError if there is none."""
+        """The component called `name`; KeyError if there is none.
+
+        Parameters
+        ----------
+        name : str
+            The component's name.
+        """
         for c in self.components:
             if c.name == name:
                 return c

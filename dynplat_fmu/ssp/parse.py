@@ -1,7 +1,8 @@
 """Parse SSP 1.0 XML (ours or another tool's) into the `System` of model.py.
 
-Over 400 lines as one parser class: its methods, one per SSD/SSV element, share the error context
-(file, line, element) that every SspError names.
+One parser class over two parts: its methods, one per SSD element, read through
+element_reader.py's ElementReader, whose error context (file, line, element) every SspError
+names; the parameter bindings, SSV files and unit definitions are parameter_sets.py's.
 
 The subset this product runs: one flat ssd:System of FMU components with typed connectors,
 parameter bindings (SSV files referenced by `source`, inline ssv:ParameterSets, component- or
@@ -17,9 +18,7 @@ reads as the model's default (System.stop_time).
 """
 from __future__ import annotations
 
-import math
 import re
-import urllib.parse
 from abc import ABC, abstractmethod
 from dataclasses import fields
 from pathlib import Path
@@ -27,50 +26,19 @@ from pathlib import Path
 from lxml import etree
 
 from .consistency import check_system
-from .model import (BASE_UNITS, BOOLEAN, INTEGER, REAL, Component, Connection, Connector, Event, LinearTransformation,
-                    Parameter, System, Unit)
+from .element_reader import local_name, parse_xml, qname
+from .model import (BOOLEAN, INTEGER, REAL, Component, Connection, Connector, Event, LinearTransformation, Parameter,
+                    System, Unit)
+from .parameter_sets import ParameterSetReader
 from .vocabulary import (DP, EVENTS_ANNOTATION, EXPERIMENT_ANNOTATION, FMU_TYPE, KINDS, OMS, OMS_ANNOTATION, OSP,
-                         OSP_ANNOTATION, SSC, SSD, SSV, TYPES, SspError, guess_type, parse_real, parse_value)
+                         OSP_ANNOTATION, SSC, SSD, TYPES, guess_type, parse_value)
 
 DEFAULT_STEP = 1.0 / 1500.0
 DEFAULT_STOP = next(f.default for f in fields(System) if f.name == "stop_time")
 _VERSION = re.compile(r"^1[.][0-9]+(-.*)?$")
 
 
-def qname(ns, tag):
-    """The Clark notation {ns}tag of an XML name.
-
-    Parameters
-    ----------
-    ns : str
-        The namespace URI.
-    tag : str
-        The local name.
-    """
-    return f"{{{ns}}}{tag}"
-
-
-# --- parsing ------------------------------------------------------------------------------
-def _parse(path: Path, label: str) -> etree._ElementTree:
-    try:
-        return etree.parse(str(path), etree.XMLParser(remove_comments=True, resolve_entities=False))
-    except etree.XMLSyntaxError as e:
-        raise SspError(f"{label}: not well-formed XML: {e}") from None
-    except OSError as e:
-        raise SspError(f"{label}: cannot read: {e}") from None
-
-
-def _local(node) -> str:
-    return etree.QName(node).localname if isinstance(node.tag, str) else str(node.tag)
-
-
-def _pretty(node) -> str:
-    q = etree.QName(node)
-    prefix = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OMS: "oms", OSP: "osp", DP: "dp"}.get(q.namespace)
-    return f"{prefix}:{q.localname}" if prefix else (f"{{{q.namespace}}}{q.localname}" if q.namespace else q.localname)
-
-
-class Parser(ABC):
+class Parser(ParameterSetReader, ABC):
     """One SSD (and the SSV files it references) -> (System, {component: FMU file}).
     `fmu` and `types_from_fmu` are the loader's: they look at files outside the XML.
 
@@ -89,50 +57,10 @@ class Parser(ABC):
         self.file = label                          # the file the current element is in
         self.units: dict[str, Unit] = {}           # every file's unit definitions, by name
 
-    # errors
-    def error(self, node, message: str) -> SspError:
-        where = f"{self.file}:{node.sourceline}" if node is not None and node.sourceline else self.file
-        element = f" <{_pretty(node)}{self._ident(node)}>" if node is not None else ""
-        return SspError(f"{where}:{element} {message}")
-
-    @staticmethod
-    def _ident(node) -> str:
-        for key in ("name", "startElement", "variable", "type"):
-            if node.get(key) is not None:
-                extra = f" {key}={node.get(key)!r}"
-                if key == "startElement":
-                    extra += (f" startConnector={node.get('startConnector')!r} endElement="
-                              f"{node.get('endElement')!r} endConnector={node.get('endConnector')!r}")
-                return extra
-        return ""
-
-    def attr(self, node, name: str, default=None, required: bool = False):
-        value = node.get(name)
-        if value is None:
-            if required:
-                raise self.error(node, f"has no {name!r} attribute")
-            return default
-        return value
-
-    def real(self, node, name: str, default=None, required: bool = False):
-        text = self.attr(node, name, None, required)
-        if text is None:
-            return default
-        try:
-            return parse_real(text)
-        except ValueError:
-            raise self.error(node, f"{name}={text!r} is not a number") from None
-
-    def children(self, node, ns: str, tag: str):
-        return [c for c in node if isinstance(c.tag, str) and c.tag == qname(ns, tag)]
-
-    def child(self, node, ns: str, tag: str):
-        found = self.children(node, ns, tag)
-        return found[0] if found else None
-
     # the document
     def read(self):
-        doc = _parse(self.ssd, self.label).getroot()
+        """(System, {component name: FMU file}) of the SSD, checked (consistency.check_system)."""
+        doc = parse_xml(self.ssd, self.label).getroot()
         if doc.tag != qname(SSD, "SystemStructureDescription"):
             raise self.error(doc, f"is not an SSP 1.0 ssd:SystemStructureDescription "
                                   f"(expected the namespace {SSD})")
@@ -162,7 +90,7 @@ class Parser(ABC):
         for node in (elements if elements is not None else []):
             if not isinstance(node.tag, str):
                 continue
-            kind = _local(node) if etree.QName(node).namespace == SSD else None
+            kind = local_name(node) if etree.QName(node).namespace == SSD else None
             if kind == "System":
                 raise self.error(node, "nested systems are not supported (one flat system only)")
             if kind != "Component":
@@ -196,13 +124,16 @@ class Parser(ABC):
         check_system(system, where=self.label, archive_sources=False)
         return system, fmus
 
-    def unsupported_children(self, node, allowed: set[str]):
-        for child in node:
-            if isinstance(child.tag, str) and (etree.QName(child).namespace != SSD or _local(child) not in allowed):
-                raise self.error(child, f"is not supported inside <{_pretty(node)}>")
-
     # components
     def component(self, node):
+        """(Component, its FMU file or None) of an ssd:Component: its connectors, typed from the FMU
+        where they leave the type to it, and its parameter bindings.
+
+        Parameters
+        ----------
+        node : lxml.etree._Element
+            The ssd:Component.
+        """
         name = self.attr(node, "name", required=True)
         type_ = node.get("type", FMU_TYPE)
         if type_ != FMU_TYPE:
@@ -232,13 +163,40 @@ class Parser(ABC):
 
     @abstractmethod
     def fmu(self, node, src: str) -> Path | None:
-        """The FMU file of the component `node` whose source is `src`; None if absent and allowed."""
+        """The FMU file of the component `node` whose source is `src`; None if absent and allowed.
+
+        Parameters
+        ----------
+        node : lxml.etree._Element
+            The ssd:Component (for the messages).
+        src : str
+            Its `source` attribute.
+        """
 
     @abstractmethod
     def types_from_fmu(self, node, fmu: Path | None, untyped: list[Connector]) -> None:
-        """Fill in the type (and unit) of connectors that leave theirs to the FMU."""
+        """Fill in the type (and unit) of connectors that leave theirs to the FMU.
+
+        Parameters
+        ----------
+        node : lxml.etree._Element
+            The ssd:Component (for the messages).
+        fmu : Path or None
+            Its FMU file (None: it is absent, and the connectors are taken as Real).
+        untyped : list of Connector
+            The connectors without a type, changed in place.
+        """
 
     def connector(self, node, component: str) -> Connector:
+        """The Connector an ssd:Connector declares; its type None when it leaves it to the FMU.
+
+        Parameters
+        ----------
+        node : lxml.etree._Element
+            The ssd:Connector.
+        component : str
+            The component's name.
+        """
         name = self.attr(node, "name", required=True)
         kind = self.attr(node, "kind", required=True)
         if kind not in KINDS:
@@ -246,7 +204,7 @@ class Parser(ABC):
         typed = [c for c in node if isinstance(c.tag, str) and etree.QName(c).namespace == SSC]
         if not typed:
             return Connector(name, kind, None, None)      # type filled in from the FMU
-        type_ = _local(typed[0])
+        type_ = local_name(typed[0])
         if type_ not in TYPES:
             raise self.error(typed[0], f"connector type {type_} is not supported "
                                        f"(supported: {', '.join(TYPES)})")
@@ -254,105 +212,18 @@ class Parser(ABC):
         return Connector(name, kind, type_, unit)
 
     # parameter bindings
-    def bindings_of(self, element):
-        """[(binding node, [Parameter, ...]), ...] of an element's ssd:ParameterBindings."""
-        out = []
-        bindings = self.child(element, SSD, "ParameterBindings")
-        for b in (self.children(bindings, SSD, "ParameterBinding") if bindings is not None else []):
-            type_ = b.get("type", "application/x-ssp-parameter-set")
-            if type_ != "application/x-ssp-parameter-set":
-                raise self.error(b, f"type {type_!r} is not supported (SSV parameter sets only)")
-            if b.get("sourceBase", "SSD") != "SSD":
-                raise self.error(b, "sourceBase='component' is not supported (parameter sets inside FMUs)")
-            if self.child(b, SSD, "ParameterMapping") is not None:
-                raise self.error(b, "parameter mappings (ssd:ParameterMapping / SSM) are not supported")
-            prefix = b.get("prefix", "")
-            values = self.child(b, SSD, "ParameterValues")
-            inline = self.children(values, SSV, "ParameterSet") if values is not None else []
-            src = b.get("source")
-            if src is not None and inline:
-                raise self.error(b, "has both a source and inline parameter values")
-            sets = []
-            if src is not None:
-                sets.append(self.ssv_file(b, src))
-            elif values is not None and not inline:
-                raise self.error(values, "holds no ssv:ParameterSet")
-            for s in inline:
-                sets.append(self.parameter_set(s))
-            params = []
-            for s in sets:
-                for p in s:
-                    p.name = prefix + p.name
-                    params.append(p)
-            out.append((b, params))
-        return out
-
-    def ssv_file(self, binding, src: str) -> list[Parameter]:
-        parsed = urllib.parse.urlparse(src)
-        if parsed.scheme not in ("", "file") or parsed.netloc:
-            raise self.error(binding, f"source {src!r}: only relative paths are supported")
-        rel = urllib.parse.unquote(parsed.path)
-        path = Path(rel) if Path(rel).is_absolute() else self.root / rel
-        if not path.is_file():
-            raise self.error(binding, f"the parameter set {src!r} is missing (no {path})")
-        outer = self.file
-        self.file = self.label.rsplit("!", 1)[0] + f"!{rel}" if "!" in self.label else str(path)
-        try:
-            doc = _parse(path, self.file).getroot()
-            if doc.tag != qname(SSV, "ParameterSet"):
-                raise self.error(doc, f"is not an SSP 1.0 ssv:ParameterSet (namespace {SSV})")
-            return self.parameter_set(doc)
-        finally:
-            self.file = outer
-
-    def parameter_set(self, node) -> list[Parameter]:
-        parameters = self.child(node, SSV, "Parameters")
-        if parameters is None:
-            raise self.error(node, "has no ssv:Parameters")
-        self.unit_definitions(self.child(node, SSV, "Units"))
-        out = []
-        for p in self.children(parameters, SSV, "Parameter"):
-            name = self.attr(p, "name", required=True)
-            typed = [c for c in p if isinstance(c.tag, str) and etree.QName(c).namespace == SSV]
-            if not typed:
-                raise self.error(p, "has no typed value (ssv:Real, ssv:Integer, ssv:Boolean, ssv:String)")
-            type_ = _local(typed[0])
-            if type_ not in TYPES:
-                raise self.error(typed[0], f"parameter type {type_} is not supported "
-                                           f"(supported: {', '.join(TYPES)})")
-            text = self.attr(typed[0], "value", required=True)
-            try:
-                value = parse_value(text, type_)
-            except ValueError:
-                raise self.error(typed[0], f"value {text!r} is not a valid {type_}") from None
-            out.append(Parameter(name, value, type_, typed[0].get("unit") if type_ == REAL else None))
-        return out
-
     # units
-    def unit_definitions(self, units) -> None:
-        """Add the ssc:Unit definitions of an ssd:Units or ssv:Units element to self.units."""
-        for u in (self.children(units, SSC, "Unit") if units is not None else []):
-            name = self.attr(u, "name", required=True)
-            base = self.child(u, SSC, "BaseUnit")
-            if base is None:
-                raise self.error(u, "has no ssc:BaseUnit")
-            exponents = []
-            for b in BASE_UNITS:
-                text = base.get(b, "0")
-                try:
-                    exponents.append(int(text))
-                except ValueError:
-                    raise self.error(base, f"exponent {b}={text!r} is not an integer") from None
-            factor, offset = self.real(base, "factor", 1.0), self.real(base, "offset", 0.0)
-            if not (math.isfinite(factor) and factor != 0 and math.isfinite(offset)):
-                raise self.error(base, f"factor {factor!r} and offset {offset!r} must be finite, the factor non-zero")
-            unit = Unit(name, tuple(exponents), factor, offset)
-            if self.units.setdefault(name, unit) != unit:
-                raise self.error(u, f"unit {name!r} is defined differently elsewhere in this SSP "
-                                    f"({self.units[name]})")
-
     # connections
     def connection(self, node, components: dict[str, Component]) -> Connection:
+        """The Connection an ssd:Connection declares, output -> input (written either way round).
+
+        Parameters
+        ----------
+        node : lxml.etree._Element
+            The ssd:Connection.
+        components : dict of str to Component
+            The system's components by name, whose connectors its ends must name.
+        """
         ends = []
         for side in ("start", "end"):
             element = node.get(f"{side}Element")
@@ -378,7 +249,7 @@ class Parser(ABC):
         for t in node:
             if not isinstance(t.tag, str) or etree.QName(t).namespace != SSC:
                 continue
-            if _local(t) != "LinearTransformation":
+            if local_name(t) != "LinearTransformation":
                 raise self.error(t, "is not supported (ssc:LinearTransformation only)")
             transformation = LinearTransformation(self.real(t, "factor", 1.0), self.real(t, "offset", 0.0))
         suppress = node.get("suppressUnitConversion", "false")
@@ -387,13 +258,19 @@ class Parser(ABC):
         return Connection(se, sc, ee, ec, transformation, suppress in ("true", "1"))
 
     # experiment and annotations
-    def annotations(self, node, type_: str):
-        holder = self.child(node, SSD, "Annotations") if node is not None else None
-        if holder is None:
-            return []
-        return [a for a in self.children(holder, SSC, "Annotation") if a.get("type") == type_]
-
     def experiment(self, doc, sys_node, system: System) -> None:
+        """Set the system's start and stop times (s) from ssd:DefaultExperiment and its step size
+        (s) from the first annotation that gives one (the module docstring's order).
+
+        Parameters
+        ----------
+        doc : lxml.etree._Element
+            The ssd:SystemStructureDescription.
+        sys_node : lxml.etree._Element
+            Its ssd:System.
+        system : System
+            The system being read, changed in place.
+        """
         experiment = self.child(doc, SSD, "DefaultExperiment")
         if experiment is not None:
             system.start_time = self.real(experiment, "startTime", 0.0)
@@ -417,6 +294,15 @@ class Parser(ABC):
         system.step_size = DEFAULT_STEP if step is None else step
 
     def events(self, sys_node, components: dict[str, Component]) -> list[Event]:
+        """The events of our annotation (vocabulary.EVENTS_ANNOTATION) on the system, in document order.
+
+        Parameters
+        ----------
+        sys_node : lxml.etree._Element
+            The ssd:System.
+        components : dict of str to Component
+            The system's components by name, which each event's variable must name.
+        """
         out = []
         for a in self.annotations(sys_node, EVENTS_ANNOTATION):
             for holder in self.children(a, DP, "Events"):

@@ -20,7 +20,8 @@ from lxml import etree
 from ..fmi.base_motion import FILE_PARAMETERS
 from ..fmu import unzip
 from .model import REAL, Component, Connector, System, Unit
-from .parse import Parser, qname
+from .element_reader import qname
+from .parse import Parser
 from .vocabulary import SSD, SSD_NAME, SSV, TYPES, SspError
 
 __all__ = ["SspError", "LoadedSystem", "read_ssp", "validate_ssd", "validate_ssv", "validate_ssp"]
@@ -40,7 +41,13 @@ class LoadedSystem:
     _tmp: tempfile.TemporaryDirectory | None = field(default=None, repr=False, compare=False)
 
     def fmu_path(self, component: str | Component) -> Path:
-        """The FMU file of `component` (a Component or its name); SspError if there is none."""
+        """The FMU file of a component; SspError if there is none.
+
+        Parameters
+        ----------
+        component : str or Component
+            The component or its name.
+        """
         name = component.name if isinstance(component, Component) else component
         try:
             return self.fmus[name]
@@ -49,9 +56,17 @@ class LoadedSystem:
                            f"(components: {', '.join(self.fmus) or 'none'})") from None
 
     def resource(self, value: str, where: str) -> Path:
-        """The file `value`, a path the SSP binds to parameter `where`, inside the SSP: relative to
-        its root (the archive's, or the SSD's folder). SspError when it is absolute or leaves the
-        SSP ('..', a symbolic link): an archive must not read the user's files."""
+        """The file `value` inside the SSP: relative to its root (the archive's, or the SSD's folder).
+        SspError when it is absolute or leaves the SSP ('..', a symbolic link): an archive must not
+        read the user's files.
+
+        Parameters
+        ----------
+        value : str
+            The path the SSP binds.
+        where : str
+            The parameter it is bound to (for the message).
+        """
         hint = (f"a path bound in an SSP is relative to its root, e.g. resources/motion.csv; give a file "
                 f"elsewhere on the command line (--set {where}=PATH)")
         if PureWindowsPath(value).anchor:   # /x, C:x, a drive or a share: absolute somewhere
@@ -75,6 +90,7 @@ class LoadedSystem:
         return found
 
     def close(self) -> None:
+        """Remove the folder an archive was extracted to (nothing for an SSP folder)."""
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
