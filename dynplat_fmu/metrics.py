@@ -34,6 +34,7 @@ class Criterion:
 
     @property
     def informational(self) -> bool:
+        """Whether the criterion is for information only (an infinite limit): printed INFO, always passed."""
         return math.isinf(self.limit)
 
     def line(self) -> str:
@@ -350,6 +351,7 @@ class Difference:
 
     @property
     def passed(self) -> bool:
+        """Whether the largest absolute difference is within the tolerance."""
         return self.max_abs <= self.tolerance
 
 

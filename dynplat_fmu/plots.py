@@ -40,6 +40,13 @@ class Signal:
     unit: str       # the drawn unit
 
     def label(self, what: str) -> str:
+        """An axis label: `what`, then the signal's symbol and drawn unit, e.g. "vertical platform position $x$ [mm]".
+
+        Parameters
+        ----------
+        what : str
+            The quantity's name.
+        """
         return f"{what} {self.symbol} [{self.unit}]"
 
 

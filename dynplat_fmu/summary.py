@@ -80,6 +80,7 @@ class RunSummary:
     unknown: list[str] = field(default_factory=list)    # the figures the result cannot give, and why
 
     def to_dict(self) -> dict:
+        """The summary as a dictionary of its fields (for JSON)."""
         return asdict(self)
 
     def lines(self) -> list[str]:

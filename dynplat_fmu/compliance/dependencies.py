@@ -91,6 +91,9 @@ class Fork:
         return inst
 
     def restore(self) -> Instance:
+        """The instance at the fork's point: as it is the first time, then restored by fmi2SetFMUstate
+        or replaced by a fresh one brought there again.
+        """
         if not self.used:
             self.used = True
         elif self.can:
@@ -102,6 +105,7 @@ class Fork:
         return self.inst
 
     def close(self):
+        """Free the saved state and the instance."""
         if self.state is not None:
             self.inst.fmu.freeFMUstate(self.state)
         self.inst.free()

@@ -20,6 +20,15 @@ class EventSchedule:
         self.pending = sorted(events, key=lambda e: e.time)
 
     def before_step(self, execution, t: float):
+        """Apply the pending events due at the start of the step (to TOLERANCE), in time order.
+
+        Parameters
+        ----------
+        execution : master.execution.Execution
+            The run whose variables the events set.
+        t : float
+            The step's start time, s.
+        """
         while self.pending and self.pending[0].time <= t + self.TOLERANCE:
             event = self.pending.pop(0)
             execution.set_value(event.variable, event.value)

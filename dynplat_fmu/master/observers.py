@@ -1,4 +1,13 @@
-"""Observers: see every communication step, change nothing (libcosim's observer role)."""
+"""Observers: see every communication step, change nothing (libcosim's observer role).
+
+Every observer answers to one protocol, documented here once: the master calls
+start(execution) after the FMUs are initialised, step_finished(execution) after each
+communication step, and finish(execution, completed) at the end, each in the order the
+observers were given. `execution` is the run's master.execution.Execution (its time in s,
+step_index, system and recorded variables); `completed` is True when the run reached its
+stop time, False when it ended on an error or a stop request (then only the observers that
+had started are finished).
+"""
 from __future__ import annotations
 
 import sys
@@ -34,6 +43,9 @@ class Recorder:
         self.names: list[str] = []
 
     def start(self, execution):
+        """Allocate the arrays for every row of the run (UserInputError when memory does not suffice),
+        write the file's header and record the initial row.
+        """
         self.names = list(execution.recorded)
         self.types = [execution.variable(n)[1].type for n in self.names]
         numeric = STRING not in self.types  # Integers and Booleans are exact in a double
@@ -50,6 +62,13 @@ class Recorder:
         self.record(execution)
 
     def record(self, execution):
+        """Record the current row of `execution` (and pass it to the file).
+
+        Parameters
+        ----------
+        execution : master.execution.Execution
+            The run, at the time to record.
+        """
         stored = self._data[self.rows]
         stored[:] = execution.row()
         self._time[self.rows] = execution.time
@@ -58,10 +77,12 @@ class Recorder:
             self.file.row(execution.time, stored)
 
     def step_finished(self, execution):
+        """Record every `decimation`-th step."""
         if execution.step_index % self.decimation == 0:
             self.record(execution)
 
     def finish(self, execution, completed: bool):
+        """Record the last step of a completed run when the decimation skipped it."""
         if completed and execution.step_index % self.decimation:
             self.record(execution)
 
@@ -91,9 +112,11 @@ class Progress:
         self._last = 0.0
 
     def start(self, execution):
+        """Start the wall clock of the real-time factor."""
         self._t0 = _time.perf_counter()
 
     def step_finished(self, execution):
+        """Redraw the line (time, percentage, real-time factor) at most every `every` s."""
         if not self.enabled:
             return
         now = _time.perf_counter()
@@ -106,6 +129,7 @@ class Progress:
             self.stream.flush()
 
     def finish(self, execution, completed: bool):
+        """End the line."""
         if self.enabled:
             self.stream.write("\n")
 
@@ -123,13 +147,16 @@ class RealTimePacer:
         self.factor = factor
 
     def start(self, execution):
+        """Take the wall clock and simulated time the pacing counts from."""
         self._t0_wall, self._t0_sim = _time.perf_counter(), execution.time
 
     def step_finished(self, execution):
+        """Sleep until the wall clock reaches the simulated time, divided by `factor`."""
         target = self._t0_wall + (execution.time - self._t0_sim) / self.factor
         delay = target - _time.perf_counter()
         if delay > 0:
             _time.sleep(delay)
 
     def finish(self, execution, completed: bool):
+        """Nothing to end: the pacer holds no resource."""
         pass

@@ -290,13 +290,26 @@ class ResultFile:
         return path.with_name(f"{_temporary_prefix(path)}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
 
     def header(self, names: list[str]) -> None:
-        """The CSV's header line: "time", then `names`."""
+        """Write the CSV's header line: "time", then `names`.
+
+        Parameters
+        ----------
+        names : list of str
+            The recorded variables' qualified names, in column order.
+        """
         if self._file is not None:
             self._file.write((",".join(f'"{n}"' for n in ["time", *names]) + "\n").encode())
 
     def row(self, time: float, values) -> None:
-        """One CSV row: time (s) and the recorded values, a sequence or a numpy row (written with
-        the next CSV_CHUNK_ROWS - 1, or when the file closes)."""
+        """Add one CSV row (written with the next CSV_CHUNK_ROWS - 1, or when the file closes).
+
+        Parameters
+        ----------
+        time : float
+            The row's time, s.
+        values : sequence or numpy.ndarray
+            The recorded values, in header order, in the variables' units.
+        """
         if self._file is None:
             return
         if self._block is None:   # column-major: each column of a chunk goes to Arrow as it is
@@ -334,9 +347,15 @@ class ResultFile:
             temporary.unlink(missing_ok=True)
 
     def commit(self, result: Result) -> None:
-        """Complete the file and put it at `path` (OSError if it cannot be written). A CSV and
-        its side file are replaced under `output_lock`, so that two runs on one path leave one
-        run's pair, never one's CSV beside the other's parameters."""
+        """Complete the file and put it at `path` (OSError if it cannot be written). A CSV and its
+        side file are replaced under `output_lock`, so that two runs on one path leave one run's
+        pair, never one's CSV beside the other's parameters.
+
+        Parameters
+        ----------
+        result : Result
+            The run's result: the Parquet file's data and the side file's parameters.
+        """
         if self._file is not None:
             self._write_pending()
             self._file.close()
@@ -350,9 +369,15 @@ class ResultFile:
             self._temporary = None
 
     def keep_partial(self, result: Result | None) -> Path | None:
-        """Close without touching `path`; the rows so far (a CSV's, or those of `result` for
-        Parquet) go to `partial`, which is returned (None when there are none; the same answer
-        when called again). Never raises: it runs while another error is being reported."""
+        """Close without touching `path`; the rows so far (a CSV's, or those of `result` for Parquet)
+        go to `partial`, which is returned (None when there are none; the same answer when called
+        again). Never raises: it runs while another error is being reported.
+
+        Parameters
+        ----------
+        result : Result or None
+            What the run recorded before it ended; None when it recorded nothing.
+        """
         if self._file is not None and not self._file.closed:
             try:
                 self._write_pending()
