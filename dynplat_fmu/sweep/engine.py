@@ -269,6 +269,7 @@ class SweepReport:
     keys: list[str]          # the keys of the sweep's cases, in their order
 
     def line(self) -> str:
+        """The report as one line: cases, outcomes, wall time, workers, rate and the table written."""
         ran = self.ok + self.failed
         rate = f", {ran / self.wall_time * 3600:.3g} cases/h" if ran and self.wall_time > 0 else ""
         workers = f"{self.workers} worker" + ("s" if self.workers != 1 else "")

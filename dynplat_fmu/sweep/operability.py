@@ -357,10 +357,29 @@ class Criteria:
     def given(cls, limits: dict[str, float], end_stop_risk_percent: float, exposure_hours: float,
               froude_scale: float, scale: str = "full", statistic: str = "mpm",
               tolerance_percent: float = 100 * TOLERANCE) -> "Criteria":
-        """From `limits` {channel: value} given at `scale` "full" (DISPLAY's units) or "rig"
-        (RIG_DISPLAY's units at the rig, converted by Froude), inf for not limited; a channel not
-        given takes DEFAULT_LIMITS (full scale). The risk and tolerance in %, the exposure in
-        hours at full scale."""
+        """Criteria from limits as a user gives them: a channel not given takes DEFAULT_LIMITS (full
+        scale); ValueError for an unknown channel, scale or statistic or a value out of range.
+
+        Parameters
+        ----------
+        limits : dict of str to float
+            Channel -> limit on its residual motion, at `scale`: "full" in DISPLAY's units, "rig" in
+            RIG_DISPLAY's units at the rig (converted by Froude); inf for not limited.
+        end_stop_risk_percent : float
+            The largest accepted probability that either actuator leaves its stroke within the
+            exposure, %.
+        exposure_hours : float
+            The exposure the MPM and the end-stop risk refer to, h at full scale.
+        froude_scale : float
+            The rig's Froude scale lambda (1:lambda).
+        scale : str
+            "full" or "rig": the scale `limits` are given at.
+        statistic : str
+            "mpm" (most probable maximum over the exposure) or "significant" (2 sigma).
+        tolerance_percent : float
+            The convergence flag's tolerance: how far the seeds' and record halves' sigmas may
+            differ, % of their mean.
+        """
         if scale not in ("rig", "full"):
             raise ValueError(f"the limits' scale is rig or full, not {scale!r}")
         if statistic not in ("mpm", "significant"):
@@ -383,9 +402,17 @@ class Criteria:
                    tolerance_percent / 100)
 
     def limit(self, channel: str) -> float | None:
+        """The full-scale limit on a channel's residual, in DISPLAY's unit; None when not limited.
+
+        Parameters
+        ----------
+        channel : str
+            A key of CHANNELS.
+        """
         return self.limits[channel]
 
     def lines(self) -> list[str]:
+        """The criteria as report lines: each channel's limit, the end-stop risk and the statistics."""
         what = (f"MPM over {self.exposure / 3600:g} h full scale" if self.statistic == "mpm"
                 else "significant amplitude (2 sigma)")
         out = []

@@ -36,6 +36,14 @@ class SharedSSP(WorkerPlugin):
         self.folder: Path | None = None
 
     def setup(self, worker) -> None:
+        """Unpack the archive into a folder of this worker's own, after removing what killed workers of
+        this host left.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin is installed on (dask's WorkerPlugin protocol; not used).
+        """
         for prefix in (PREFIX, CASE_PREFIX):   # what killed workers of this host left, at each sweep's start
             remove_stale(prefix)
         folder = own_folder(PREFIX)
@@ -47,6 +55,13 @@ class SharedSSP(WorkerPlugin):
         self.folder = folder
 
     def teardown(self, worker) -> None:
+        """Remove the unpacked folder.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin is removed from (dask's WorkerPlugin protocol; not used).
+        """
         if self.folder is not None:
             shutil.rmtree(self.folder, ignore_errors=True)
             self.folder = None

@@ -44,6 +44,7 @@ class Moments:
 
     @property
     def sigma(self) -> float:
+        """The standard deviation sqrt(m0), x's unit."""
         return math.sqrt(self.m0)
 
     @property

@@ -173,17 +173,30 @@ class ResultTable:
 
     def done(self, retry_failed: bool = False) -> set[str]:
         """The keys of the finished cases that a resumed sweep skips: every row's but those of
-        cancelled tasks and lost schedulers (and, with `retry_failed`, of every failed case)."""
+        cancelled tasks and lost schedulers (and, with `retry_failed`, of every failed case).
+
+        Parameters
+        ----------
+        retry_failed : bool
+            Whether failed cases are run again (then they are not skipped).
+        """
         return {row[KEY] for row in self.rows
                 if not _infrastructure(row) and (row[STATUS] == OK or not retry_failed)}
 
     @property
     def keys(self) -> set[str]:
+        """The key of every row."""
         return {row[KEY] for row in self.rows}
 
     def add(self, row: dict) -> None:
-        """Record a finished case, in place of an earlier row of its key; the table is rewritten
-        when FLUSH_INTERVAL s have passed since the last write (`flush` writes the rest)."""
+        """Record a finished case, in place of an earlier row of its key; the table is rewritten when
+        FLUSH_INTERVAL s have passed since the last write (`flush` writes the rest).
+
+        Parameters
+        ----------
+        row : dict
+            The case's row: column name -> value, its key under KEY.
+        """
         if row[KEY] in self.keys:
             self.rows = [r for r in self.rows if r[KEY] != row[KEY]]
         self.rows.append(row)
@@ -199,6 +212,7 @@ class ResultTable:
         self._last_write = time.monotonic()
 
     def frame(self) -> pd.DataFrame:
+        """The rows as a pandas DataFrame."""
         import pandas as pd   # heavy: see the TYPE_CHECKING import
         return pd.DataFrame(self.rows)
 

@@ -170,6 +170,13 @@ class Windows:
     alpha: float
 
     def percent(self, month: int | None = None) -> float:
+        """The share of start times from which the operation fits, %; NaN when none were counted.
+
+        Parameters
+        ----------
+        month : int, optional
+            The month, 1-12; None for the whole hindcast.
+        """
         counted, fits = (self.months[month] if month is not None else
                          tuple(map(sum, zip(*self.months.values()))))
         return 100.0 * fits / counted if counted else math.nan
