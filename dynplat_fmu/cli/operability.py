@@ -6,7 +6,8 @@ from pathlib import Path
 
 from ..sweep.cases import value
 from ..sweep.map import MapError, plan_operability
-from ..sweep.operability import DEFAULT_LIMITS, END_STOP_RISK, EXPOSURE, STOP_TIME, TOLERANCE, record_moments
+from ..sweep.cells import DEFAULT_LIMITS, END_STOP_RISK, EXPOSURE, TOLERANCE
+from ..sweep.operability import STOP_TIME, record_moments
 from ._common import REPO_SSP, UserError, distinct, parse_sets
 from ._engine import add_engine_arguments, run_sweep_command
 

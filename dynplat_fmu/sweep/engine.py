@@ -1,6 +1,6 @@
-"""Running a sweep's cases on Dask: `run_case` is one case, a full co-simulation with the
-product's master; `run_sweep` runs the cases on a `distributed` cluster and records each row as
-it finishes.
+"""Running a sweep's cases on Dask: `run_case` (case.py) is one case, a full co-simulation with
+the product's master; `run_sweep` runs the cases on a `distributed` cluster and records each row
+as it finishes.
 
 pythonfmu embeds one Python interpreter per process, so a worker runs one case at a time:
 processes with one thread each. The SSP reaches each worker once, as bytes in a worker plugin
@@ -18,15 +18,10 @@ not profile themselves; an external scheduler's own settings apply on top.
 """
 from __future__ import annotations
 
-import glob
 import io
 import logging
-import math
 import os
-import shutil
-import socket
 import sys
-import tempfile
 import time
 import zipfile
 from collections import deque
@@ -35,21 +30,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
-from ..api import Result, simulate
-from ..fmu import host
+from ..api import Result
 from ..master import whole_steps
-from ..master.extraction import process_gone
 from ..master.values import checked_value
 from ..ssp.model import System
-from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, WALL, WARNINGS, WORKER, ResultTable, case_key, identity
+from .case import SERIES, one_line, run_case
+from .store import ATTEMPTS, ERROR, FAILED, KEY, OK, STATUS, ResultTable, case_key, identity
 
 if TYPE_CHECKING:   # distributed is imported by a sweep only, not at the command line's start-up
     from distributed import Client
 
-SERIES = "series"        # the row's decimated time series (CSV text), written to the series folder
 RETRIES = 1              # resubmissions of a case whose worker died
 IN_FLIGHT_PER_THREAD = 2
-CASE_PREFIX = "dynplat_case_"   # a case's temporary folder, <prefix><pid>_...
 # A Future's cancellation reason when the client lost its scheduler (distributed.Client._reconnect).
 CONNECTION_LOST = "scheduler-connection-lost"
 
@@ -57,123 +49,6 @@ CONNECTION_LOST = "scheduler-connection-lost"
 class SweepIncomplete(Exception):
     """The cluster, not a case, ended the sweep: the scheduler was lost or tasks were cancelled.
     The table holds every case that finished; `--resume` runs the others."""
-
-
-def _one_line(error: BaseException) -> str:
-    return f"{type(error).__name__}: {' '.join(str(error).split())}"
-
-
-_swept: set[str] = set()   # the prefixes whose leftovers this process has removed
-
-
-def remove_stale(prefix: str) -> None:
-    """Remove the temporary folders <prefix><pid>_... whose process is gone (a worker or client
-    killed before its clean-up): they are of no use to anyone.
-
-    Parameters
-    ----------
-    prefix : str
-        The folders' name prefix in the temporary folder.
-    """
-    for stale in Path(tempfile.gettempdir()).glob(f"{glob.escape(prefix)}*_*"):
-        pid = stale.name[len(prefix):].partition("_")[0]
-        if pid.isdigit() and process_gone(int(pid)):
-            shutil.rmtree(stale, ignore_errors=True)
-
-
-def own_folder(prefix: str) -> Path:
-    """A new temporary folder <prefix><pid>_<random> of this process; the first for a prefix
-    removes the stale ones first (remove_stale).
-
-    Parameters
-    ----------
-    prefix : str
-        The folder's name prefix.
-
-    Returns
-    -------
-    Path
-        The new folder.
-    """
-    if prefix not in _swept:
-        _swept.add(prefix)
-        remove_stale(prefix)
-    return Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}_"))
-
-
-def _ssp_file(ssp: bytes | str | Path, folder: str) -> Path:
-    if isinstance(ssp, bytes):
-        path = Path(folder) / "system.ssp"
-        path.write_bytes(ssp)
-        return path
-    return Path(ssp)
-
-
-def run_case(ssp: bytes | str | Path, parameters: dict, stop_time: float | None = None, *,
-             step_size: float | None = None, decimation: int = 1, series_decimation: int | None = None,
-             fail_on_alarm: bool = False, reuse_instances: bool = True,
-             statistics: Callable[[Result], dict] | None = None) -> dict:
-    """One case: the SSP run with `parameters` as overrides, summarised; never raises for the case.
-
-    Parameters
-    ----------
-    ssp : bytes or str or Path
-        The SSP archive's bytes, or the path of an archive or folder.
-    parameters : dict
-        {"Instance.variable": value}.
-    stop_time, step_size : float, optional
-        s, None for the SSP's.
-    decimation : int
-        Record every n-th step for the metrics (1: every step; `dynplat simulate` records every 2 ms).
-    series_decimation : int, optional
-        Also return every n-th recorded row of the result as CSV text (key "series").
-    fail_on_alarm : bool
-        A run whose summary warns (end stops, saturation, ...) is a failed case.
-    reuse_instances : bool
-        Run on the instances an earlier case in this process left (fmi2Reset) and
-        leave these for the next (fmu/host.py's "Reuse"); False: fresh instances, freed after.
-    statistics : callable, optional
-        More columns from the result in memory (the operability preset's spectral
-        moments, operability.record_moments); a module-level function, as it travels to the workers.
-
-    Returns
-    -------
-    dict
-        The row: the parameters, status ("ok" or "failed"), error, warnings, every generic metric of
-        the run summary as "<name> [<unit>]", wall time (s) and worker (host:pid).
-    """
-    started = time.perf_counter()
-    row = {**parameters, STATUS: OK, ERROR: "", WARNINGS: ""}
-    folder = own_folder(CASE_PREFIX)
-    try:
-        try:
-            path = _ssp_file(ssp, folder)
-            # the metrics come from the result in memory; a file only for the series
-            output = Path(folder) / "result.csv" if series_decimation else None
-            with host.reusing_instances() if reuse_instances else nullcontext():
-                result = simulate(path, output_file=output, stop_time=stop_time, step_size=step_size,
-                                  parameters=dict(parameters), decimation=decimation)
-            summary = result.summary
-            metrics = {f"{c.name} [{c.unit}]": c.value for c in result.metrics}
-            if statistics is not None:
-                metrics.update(statistics(result))
-            row.update(metrics)
-            row[WARNINGS] = "; ".join(summary.warnings)
-            diverged = [name for name, value in metrics.items() if not math.isfinite(value)]
-            if diverged:
-                row[STATUS], row[ERROR] = FAILED, f"diverged: {diverged[0]} is {metrics[diverged[0]]}"
-            elif fail_on_alarm and summary.warnings:
-                row[STATUS], row[ERROR] = FAILED, f"alarm: {summary.warnings[0]}"
-            if series_decimation:
-                lines = output.read_text().splitlines(keepends=True)
-                row[SERIES] = "".join(lines[:1] + lines[1::series_decimation])
-        except Exception as e:  # noqa: BLE001 - any failure of the case is the case's row, not the sweep's end
-            row[STATUS], row[ERROR] = FAILED, _one_line(e)
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-    row[WALL] = time.perf_counter() - started
-    row[WORKER] = f"{socket.gethostname()}:{os.getpid()}"
-    return row
 
 
 def _run_shared(plugin: str, parameters: dict, stop_time: float | None, **options) -> dict:
@@ -462,7 +337,7 @@ def run_sweep(client: Client, ssp: str | Path, cases: list[dict], table: ResultT
                     unfinished.append(key)
                 continue
             except Exception as e:  # noqa: BLE001 - e.g. a worker without this package: the case's row
-                row = {**case, STATUS: FAILED, ERROR: _one_line(e)}
+                row = {**case, STATUS: FAILED, ERROR: one_line(e)}
             series = row.pop(SERIES, None)
             if series is not None:
                 (Path(series_dir) / f"{key}.csv").write_text(series)

@@ -1,6 +1,6 @@
 """`dynplat operability` as a library: the options turned into the sea preset's cases and the
 criteria (plan_operability), and the sweep's table turned into the map's products, operability.csv,
-operability.png and operability.json (OperabilityMap.write); operability.py holds the pieces."""
+operability.png and operability.json (OperabilityMap.write); operability.py and cells.py hold the pieces."""
 from __future__ import annotations
 
 import itertools
@@ -12,8 +12,8 @@ from pathlib import Path
 from ..ssp.model import System
 from ..ssp.reader import read_ssp
 from .cases import seeds as seed_values, values
-from .operability import (END_STOP_RISK, EXPOSURE, STOP_TIME, TOLERANCE, Criteria, cases, cell_table, gamma_option,
-                          heatmaps, sea_line, sea_parameter, vessel_line, vessel_parameters)
+from .cells import END_STOP_RISK, EXPOSURE, TOLERANCE, Criteria, cell_table, heatmaps
+from .operability import STOP_TIME, cases, gamma_option, sea_line, sea_parameter, vessel_line, vessel_parameters
 from .scatter import Scatter, read_scatter, workability
 from .store import KEY
 from .windows import Hindcast, read_hindcast, weather_windows

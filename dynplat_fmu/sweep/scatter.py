@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.sea import jonswap_spectrum
-from .operability import _grid_of
+from .cells import _grid_of
 
 if TYPE_CHECKING:   # pandas is imported by an operability run only
     import pandas as pd
@@ -166,7 +166,7 @@ def workability(cells: pd.DataFrame, scatter: Scatter) -> Workability:
     Parameters
     ----------
     cells : pandas.DataFrame
-        The cell table (operability.cell_table), with its `operable` column.
+        The cell table (cells.cell_table), with its `operable` column.
     scatter : Scatter
         The scatter diagram.
     """

@@ -16,7 +16,7 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..fmu import unzip
-from .engine import CASE_PREFIX, own_folder, remove_stale
+from .case import CASE_PREFIX, own_folder, remove_stale
 
 PREFIX = "dynplat_sweep_ssp_"   # a worker's copy of the archive, <prefix><pid>_...
 

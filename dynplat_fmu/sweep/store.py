@@ -31,7 +31,7 @@ KEY = "case"
 # The columns every row has, before the parameters and the metrics.
 STATUS, ERROR, WARNINGS, WALL, WORKER, ATTEMPTS = "status", "error", "warnings", "wall_time [s]", "worker", "attempts"
 OK, FAILED = "ok", "failed"
-# How the errors of cancelled tasks and lost connections began (engine._one_line), which an
+# How the errors of cancelled tasks and lost connections began (case.one_line), which an
 # earlier release recorded as failed cases.
 INFRASTRUCTURE = ("FutureCancelledError:", "CancelledError:", "CommClosedError:")
 FLUSH_INTERVAL = 5.0   # s between rewrites of the table while a sweep runs

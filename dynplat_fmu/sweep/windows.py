@@ -111,7 +111,7 @@ def hs_limits(cells: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     """
     hs = np.unique(cells[HS])
     tp = np.unique(cells[TP])
@@ -133,7 +133,7 @@ def within_limit(hindcast: Hindcast, cells: pd.DataFrame, alpha: float) -> np.nd
     hindcast : Hindcast
         The sea states.
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     alpha : float
         The forecast factor, OP_WF = alpha OP_LIM.
 
@@ -192,7 +192,7 @@ def weather_windows(hindcast: Hindcast, cells: pd.DataFrame, operation_hours: fl
     hindcast : Hindcast
         The sea states.
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     operation_hours : float
         T_POP, h full scale (> 0).
     contingency_hours : float
