@@ -111,7 +111,7 @@ def hs_limits(cells: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     """
     hs = np.unique(cells[HS])
     tp = np.unique(cells[TP])
@@ -133,7 +133,7 @@ def within_limit(hindcast: Hindcast, cells: pd.DataFrame, alpha: float) -> np.nd
     hindcast : Hindcast
         The sea states.
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     alpha : float
         The forecast factor, OP_WF = alpha OP_LIM.
 
@@ -170,6 +170,13 @@ class Windows:
     alpha: float
 
     def percent(self, month: int | None = None) -> float:
+        """The share of start times from which the operation fits, %; NaN when none were counted.
+
+        Parameters
+        ----------
+        month : int, optional
+            The month, 1-12; None for the whole hindcast.
+        """
         counted, fits = (self.months[month] if month is not None else
                          tuple(map(sum, zip(*self.months.values()))))
         return 100.0 * fits / counted if counted else math.nan
@@ -185,7 +192,7 @@ def weather_windows(hindcast: Hindcast, cells: pd.DataFrame, operation_hours: fl
     hindcast : Hindcast
         The sea states.
     cells : pandas.DataFrame
-        The map's cell table (operability.cell_table), with its `operable` column.
+        The map's cell table (cells.cell_table), with its `operable` column.
     operation_hours : float
         T_POP, h full scale (> 0).
     contingency_hours : float
