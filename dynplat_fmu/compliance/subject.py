@@ -48,11 +48,21 @@ class Fmu:
         self._instances: list[Instance] = []
 
     def instance(self, name: str, guid: str | None = None) -> Instance:
+        """A new instance, its messages in RECORDER; free_all frees it.
+
+        Parameters
+        ----------
+        name : str
+            The instance name.
+        guid : str, optional
+            The GUID passed to fmi2Instantiate (default: the model description's).
+        """
         inst = Instance.opened(self.directory, self.md, name, RECORDER, guid=guid, end_sampled=self.sampling_end)
         self._instances.append(inst)
         return inst
 
     def free_all(self):
+        """Free every instance `instance` made, also after a check that failed half-way."""
         for inst in self._instances:
             try:
                 inst.free()

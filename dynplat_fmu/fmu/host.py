@@ -110,7 +110,15 @@ class LogRecorder:
         return env, callback_functions(self.callback, env)
 
     def messages(self, env: int, min_status: int = OK) -> list[str]:
-        """The messages logged by the instance with componentEnvironment `env`, of status >= min_status."""
+        """The messages of one instance.
+
+        Parameters
+        ----------
+        env : int
+            Its componentEnvironment (`callbacks`).
+        min_status : int
+            The lowest FMI status returned (OK ... FATAL).
+        """
         return [m for e, _, s, _, m in self.records if e == env and s >= min_status]
 
 
