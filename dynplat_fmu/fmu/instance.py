@@ -79,20 +79,12 @@ class Instance:
 
         Parameters
         ----------
-        directory : str or Path
-            The extracted FMU.
-        md : fmpy ModelDescription
-            Its model description.
-        name : str
-            The instance name.
+        directory, md, name, guid, end_sampled : see Instance
+            As for Instance.
         recorder : host.LogRecorder
             Records the messages; the instance gets a componentEnvironment of its own in it.
-        guid : str, optional
-            The GUID passed to fmi2Instantiate (default: the model description's).
         logging_on : bool
             fmi2Instantiate's loggingOn.
-        end_sampled : bool
-            As for Instance.
 
         Raises
         ------

@@ -64,19 +64,32 @@ def stepping_order(system: System, end_sampled: set[str], feedthrough: dict[str,
     return order
 
 
-class GaussSeidel:
-    """"start" FMUs read the values at t, "end" blocks the newest (module docstring).
+class Algorithm:
+    """How a communication step is taken (libcosim's algorithm): every instance in `order`
+    steps over [t, t + h), reading its inputs from the values at t or, where
+    `reads_newest(instance)`, from the signal store as the instances before it left it.
 
     Parameters
     ----------
     order : list of str
-        The instances in stepping order (stepping_order).
+        The instances in the order they are stepped (stepping_order).
     """
-    name = "gauss-seidel"
+    name = ""
 
     def __init__(self, order: list[str]):
         self.order = order
         self._planned_for, self._steps = None, []
+
+    @staticmethod
+    def reads_newest(instance) -> bool:
+        """Whether `instance` reads the values its predecessors in the step have just written.
+
+        Parameters
+        ----------
+        instance : fmu.instance.Instance
+            The instance.
+        """
+        raise NotImplementedError
 
     def step(self, execution, t: float, h: float):
         """Take the communication step [t, t + h) of every instance.
@@ -91,41 +104,43 @@ class GaussSeidel:
         execution.advance_all(self._plan(execution), list(execution.values), t, h)
 
     def _plan(self, execution) -> list:
-        """(wiring, end_sampled) in stepping order, looked up once per execution."""
+        """(wiring, reads newest) in stepping order, looked up once per execution."""
         if self._planned_for is not execution:
             self._planned_for = execution
-            self._steps = [(execution.wiring[name], execution.instances[name].end_sampled) for name in self.order]
+            self._steps = [(execution.wiring[name], self.reads_newest(execution.instances[name]))
+                           for name in self.order]
         return self._steps
 
 
-class Jacobi:
-    """Every instance takes its inputs from the outputs of the previous step.
+class GaussSeidel(Algorithm):
+    """"start" FMUs read the values at t, "end" blocks the newest (module docstring)."""
+    name = "gauss-seidel"
 
-    Parameters
-    ----------
-    order : list of str
-        The instances in the order they are stepped.
-    """
-    name = "jacobi"
-
-    def __init__(self, order: list[str]):
-        self.order = order
-        self._planned_for, self._steps = None, []
-
-    def step(self, execution, t: float, h: float):
-        """Take the communication step [t, t + h) of every instance, all from the values at t.
+    @staticmethod
+    def reads_newest(instance) -> bool:
+        """An "end" block does (Algorithm.reads_newest).
 
         Parameters
         ----------
-        execution : execution.Execution
-            The run's execution.
-        t, h : float
-            The step's start and size, s.
+        instance : fmu.instance.Instance
+            The instance.
         """
-        # The FMUs are independent within a step, so setting, stepping and reading one after
-        # the other, all from a copy of the values at t, is the same as all sets, all steps,
-        # then all reads.
-        if self._planned_for is not execution:
-            self._planned_for = execution
-            self._steps = [(execution.wiring[name], False) for name in self.order]
-        execution.advance_all(self._steps, list(execution.values), t, h)
+        return instance.end_sampled
+
+
+class Jacobi(Algorithm):
+    """Every instance takes its inputs from the outputs of the previous step."""
+    name = "jacobi"
+
+    @staticmethod
+    def reads_newest(instance) -> bool:
+        """None does (Algorithm.reads_newest): the FMUs are independent within a step, so
+        setting, stepping and reading one after the other, all from a copy of the values at t,
+        is the same as all sets, all steps, then all reads.
+
+        Parameters
+        ----------
+        instance : fmu.instance.Instance
+            The instance.
+        """
+        return False
