@@ -66,8 +66,8 @@ def stepping_order(system: System, end_sampled: set[str], feedthrough: dict[str,
 
 class Algorithm:
     """How a communication step is taken (libcosim's algorithm): every instance in `order`
-    steps over [t, t + h), reading its inputs from the values at t or, where
-    `reads_newest(instance)`, from the signal store as the instances before it left it.
+    steps over [t, t + h), reading its inputs from the values at t or, where the algorithm's
+    `_reads_newest(instance)`, from the signal store as the instances before it left it.
 
     Parameters
     ----------
@@ -81,14 +81,9 @@ class Algorithm:
         self._planned_for, self._steps = None, []
 
     @staticmethod
-    def reads_newest(instance) -> bool:
-        """Whether `instance` reads the values its predecessors in the step have just written.
-
-        Parameters
-        ----------
-        instance : fmu.instance.Instance
-            The instance.
-        """
+    def _reads_newest(instance) -> bool:
+        """Whether `instance` (an fmu.instance.Instance) reads the values its predecessors in the
+        step have just written."""
         raise NotImplementedError
 
     def step(self, execution, t: float, h: float):
@@ -107,7 +102,7 @@ class Algorithm:
         """(wiring, reads newest) in stepping order, looked up once per execution."""
         if self._planned_for is not execution:
             self._planned_for = execution
-            self._steps = [(execution.wiring[name], self.reads_newest(execution.instances[name]))
+            self._steps = [(execution.wiring[name], self._reads_newest(execution.instances[name]))
                            for name in self.order]
         return self._steps
 
@@ -117,14 +112,8 @@ class GaussSeidel(Algorithm):
     name = "gauss-seidel"
 
     @staticmethod
-    def reads_newest(instance) -> bool:
-        """An "end" block does (Algorithm.reads_newest).
-
-        Parameters
-        ----------
-        instance : fmu.instance.Instance
-            The instance.
-        """
+    def _reads_newest(instance) -> bool:
+        """An "end" block does."""
         return instance.end_sampled
 
 
@@ -133,14 +122,8 @@ class Jacobi(Algorithm):
     name = "jacobi"
 
     @staticmethod
-    def reads_newest(instance) -> bool:
-        """None does (Algorithm.reads_newest): the FMUs are independent within a step, so
-        setting, stepping and reading one after the other, all from a copy of the values at t,
-        is the same as all sets, all steps, then all reads.
-
-        Parameters
-        ----------
-        instance : fmu.instance.Instance
-            The instance.
-        """
+    def _reads_newest(instance) -> bool:
+        """None does: the FMUs are independent within a step, so setting, stepping and reading one
+        after the other, all from a copy of the values at t, is the same as all sets, all steps,
+        then all reads."""
         return False
