@@ -104,8 +104,8 @@ class Instance:
 
         Parameters
         ----------
-        log : host.LogRecorder or master.messages.Messages
-            The logger; its `callbacks()` gives (componentEnvironment, callbacks) for this instance.
+        log : host.LogRecorder or the master's run logger
+            Any logger whose `callbacks()` gives (componentEnvironment, callbacks) for this instance.
         logging_on : bool
             fmi2Instantiate's loggingOn.
 
