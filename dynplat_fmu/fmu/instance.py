@@ -26,6 +26,18 @@ SETTERS = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setIntege
            "String": "setString"}
 
 
+def declared_unit(variable) -> str | None:
+    """The name of the unit an FMU variable declares, itself or through its declared type (None:
+    no unit).
+
+    Parameters
+    ----------
+    variable : fmpy ModelVariable
+        The variable.
+    """
+    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+
+
 class Instance:
     """One FMU loaded for an instance; `fmu` is its fmpy FMU2Slave and `time` (s) where its next
     step starts (`step`).
@@ -152,18 +164,6 @@ class Instance:
         except FMICallException as exc:
             return exc.status
         return OK
-
-    def declared_unit(self, name: str) -> str | None:
-        """The name of the unit variable `name` declares, itself or through its declared type
-        (None: no unit).
-
-        Parameters
-        ----------
-        name : str
-            The variable.
-        """
-        v = self.variables[name]
-        return v.unit or (v.declaredType.unit if v.declaredType is not None else None)
 
     def set(self, name: str, value) -> None:
         """Set variable `name` through the setter of its FMI type.

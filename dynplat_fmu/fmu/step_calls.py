@@ -90,8 +90,6 @@ class StepCalls:
         step: fused_args is one pointer to a prebuilt struct of the eleven arguments
         (dynplat_guard_step_packed), or the eleven themselves for an FMU built before it. For
         any other FMU it is `three_calls`, the same three calls made from here.
-    fused
-        Whether fused_step is the FMU's own one C call.
     in_pack, out_view
         `in_pack(in_values, 0, *inputs)` fills the input buffer and `out_view.tolist()` reads
         the output buffer, one C loop each (several times faster than element by element
@@ -99,7 +97,7 @@ class StepCalls:
     """
 
     __slots__ = ("n_in", "n_out", "in_vr", "in_values", "in_pack", "out_vr", "out_values", "out_view", "component",
-                 "c_n_in", "c_n_out", "set_real", "get_real", "do_step", "fused_step", "fused", "failed_call",
+                 "c_n_in", "c_n_out", "set_real", "get_real", "do_step", "fused_step", "failed_call",
                  "fused_args", "_arguments", "_time", "_step")
 
     def __init__(self, slave: FMU2Slave, in_vrs, out_vrs, c_time: ctypes.c_double, c_step: ctypes.c_double):
@@ -121,7 +119,7 @@ class StepCalls:
                      ctypes.c_int(fmi2True), self.out_vr, self.c_n_out, self.out_values,
                      ctypes.byref(self.failed_call))
         self._arguments = arguments   # the packed struct below points into these: they live as long as it
-        self._time, self._step, self.fused = c_time, c_step, True
+        self._time, self._step = c_time, c_step
         try:  # one prebuilt struct: ctypes converts one pointer per call instead of eleven arguments
             self.fused_step = fast_function(slave, "dynplat_guard_step_packed")
             address = ctypes.addressof
@@ -133,28 +131,33 @@ class StepCalls:
             try:
                 self.fused_step, self.fused_args = fast_function(slave, "dynplat_guard_step"), arguments
             except AttributeError:
-                self.fused_step, self.fused_args, self.fused = self.three_calls, (), False
+                self.fused_step, self.fused_args = self.three_calls, ()
+
+    def set_inputs(self) -> int:
+        """fmi2SetReal of the input buffer; its status (OK without inputs)."""
+        return self.set_real(self.component, self.in_vr, self.c_n_in, self.in_values) if self.n_in else OK
+
+    def get_outputs(self) -> int:
+        """fmi2GetReal into the output buffer; its status (OK without outputs)."""
+        return self.get_real(self.component, self.out_vr, self.c_n_out, self.out_values) if self.n_out else OK
 
     def three_calls(self) -> int:
         """fused_step's contract (guard/step.c's dynplat_guard_step) as three calls into an FMU
         without this product's guard: set, doStep, get, stopping at the first status worse than
         warning with `failed_call` naming it, else `failed_call` -1; returns the worst status."""
-        failed, worst = self.failed_call, OK
+        failed = self.failed_call
         failed.value = 0
-        if self.n_in:
-            worst = self.set_real(self.component, self.in_vr, self.c_n_in, self.in_values)
-            if worst > WARNING:
-                return worst
+        worst = self.set_inputs()
+        if worst > WARNING:
+            return worst
         failed.value = 1
         status = self.do_step(self.component, self._time.value, self._step.value, fmi2True)
         if status > WARNING:
             return status
         worst = max(worst, status)
         failed.value = 2
-        if self.n_out:
-            status = self.get_real(self.component, self.out_vr, self.c_n_out, self.out_values)
-            if status > WARNING:
-                return status
-            worst = max(worst, status)
+        status = self.get_outputs()
+        if status > WARNING:
+            return status
         failed.value = -1
-        return worst
+        return max(worst, status)

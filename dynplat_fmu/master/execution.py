@@ -35,7 +35,7 @@ from fmpy.fmi2 import fmi2True
 
 from ..fmu import host, unzip
 from ..fmu import input_sampling as sampling
-from ..fmu.instance import Instance
+from ..fmu.instance import Instance, declared_unit
 from ..fmu.step_calls import prebuilt_get
 from ..ssp.model import REAL, STRING, System, Unit
 from ..ssp.vocabulary import SspError
@@ -123,7 +123,7 @@ class Execution:
     def _fmu_unit(self, inst: Instance, name: str):
         """The unit of inst's variable `name`: its Unit, its unit's name when the FMU does not
         define it, or None when it declares none."""
-        declared = inst.declared_unit(name)
+        declared = declared_unit(inst.variables[name])
         return self._fmu_units[inst.name].get(declared, declared) if declared else None
 
     def _check_connector_units(self, component):
@@ -314,15 +314,12 @@ class Execution:
         # Inputs start from the connected outputs as far as they are known, in stepping order.
         for name in order:
             inst, wiring = self.instances[name], self.wiring[name]
-            calls = wiring.calls
             if wiring.fill is not None:
                 wiring.fill(*wiring.gather(self.values))
-                self.check(inst, calls.set_real(calls.component, calls.in_vr, calls.c_n_in, calls.in_values),
-                           "fmi2SetReal")
+            self.check(inst, wiring.calls.set_inputs(), "fmi2SetReal")
             self.check(inst, inst.fmu.dll.fmi2ExitInitializationMode(inst.fmu.component), "fmi2ExitInitializationMode")
+            self.check(inst, wiring.calls.get_outputs(), "fmi2GetReal")
             if wiring.read is not None:
-                self.check(inst, calls.get_real(calls.component, calls.out_vr, calls.c_n_out, calls.out_values),
-                           "fmi2GetReal")
                 self.values[wiring.out_slice] = wiring.read()
         self.time, self.step_index = t0, 0
 

@@ -19,6 +19,7 @@ from lxml import etree
 
 from ..fmi.base_motion import FILE_PARAMETERS
 from ..fmu import unzip
+from ..fmu.instance import declared_unit
 from .model import REAL, Component, Connector, System, Unit
 from .element_reader import qname
 from .parse import Parser
@@ -225,7 +226,7 @@ class _Reader(Parser):
                 raise self.error(node, f"connector {k.name!r} is of the unsupported type {v.type}")
             k.type = v.type
             if v.type == REAL:
-                k.unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+                k.unit = declared_unit(v)
 
 
 # --- schema validation --------------------------------------------------------------------

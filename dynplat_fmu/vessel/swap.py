@@ -27,6 +27,7 @@ from ..core.vessel_adapter import VesselAdapter
 from ..fmi.ports import UNITS
 from ..fmi.registry import slave_class
 from ..fmu import unzip
+from ..fmu.instance import declared_unit
 from ..fmu.package import build_fmu
 from ..ssp.consistency import check_component_name
 from ..ssp.model import BASE_UNITS, REAL, Component, Connection, Connector, LinearTransformation, System, Unit, conversion
@@ -153,7 +154,7 @@ def check_vendor_fmu(fmu: Path, mapping: dict[str, str]) -> dict[str, VendorOutp
             raise SspError(f"{where} is {'an' if v.causality[0] in 'aeiou' else 'a'} {v.causality}, not an output")
         if v.type != REAL:
             raise SspError(f"{where} is {'an' if v.type[0] in 'AEIOU' else 'a'} {v.type}, not a Real")
-        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        unit = declared_unit(v)
         checked[key] = VendorOutput(name, unit, _factor(unit, definitions.get(unit), ADAPTER_INPUTS[key], where))
     return checked
 

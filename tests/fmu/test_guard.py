@@ -378,7 +378,7 @@ def test_the_fused_step_makes_the_three_calls_and_names_the_failed_one(host, pat
     h.initialize()
     t, step = ctypes.c_double(), ctypes.c_double(0.1)
     calls = StepCalls(h.fmu, [VR_U], [VR_Y], t, step)
-    assert calls.fused and len(calls.fused_args) == 1   # the packed call, not the eleven arguments
+    assert len(calls.fused_args) == 1   # the packed call, not the eleven arguments or three calls
     fused_step, arguments = ((calls.fused_step, calls.fused_args) if path == "packed" else (calls.three_calls, ()))
     for k, u in enumerate((3.0, -1.5, 7.25)):
         calls.in_values[0], t.value = u, 0.1 * k

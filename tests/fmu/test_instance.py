@@ -8,7 +8,7 @@ from lxml import etree
 
 import dynplat_fmu
 from dynplat_fmu.fmu import host
-from dynplat_fmu.fmu.instance import Instance
+from dynplat_fmu.fmu.instance import Instance, declared_unit
 
 PACKAGE = Path(dynplat_fmu.__file__).parent
 # The FMU host itself and its one instance class: nowhere else in the package is an FMU loaded or instantiated.
@@ -75,7 +75,7 @@ def test_what_it_reads_of_the_model_description_is_the_xml(unpacked):
         for v in variables:
             real = v.find("Real")
             declared = real.get("unit") or units.get(real.get("declaredType")) if real is not None else None
-            assert inst.declared_unit(v.get("name")) == declared, v.get("name")
+            assert declared_unit(inst.variables[v.get("name")]) == declared, v.get("name")
     finally:
         inst.close()
 
